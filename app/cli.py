@@ -425,7 +425,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action=_VersionAction)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_compute_commands(sub)
+    _add_service_commands(sub)
+    _add_client_commands(sub)
+    from app.cli_service import add_commands
 
+    add_commands(sub)  # keys, batch, beat (issue 16)
+    return p
+
+
+def _add_compute_commands(sub) -> None:
+    """``run`` and ``validate``: in-process, no service."""
     s = _sub(sub, "run", "compute a scenario in-process and write the result document",
              "example:\n  railvib run scenario.json -o result.json")  # fmt: skip
     s.add_argument("scenario", help="scenario document (JSON, CONTRACT §2)")
@@ -438,6 +448,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="scenario document (JSON, CONTRACT §2)")
     s.set_defaults(func=cmd_validate)
 
+
+def _add_service_commands(sub) -> None:
+    """``serve``, ``worker`` and ``migrate``: the service's processes and its database."""
     s = _sub(sub, "serve", "run the API and a worker (embedded default: no external services)",
              "stays in the foreground until Ctrl-C or SIGTERM.\nexample:\n"
              "  RAILVIB_PORT=8080 railvib serve")  # fmt: skip
@@ -461,6 +474,9 @@ def build_parser() -> argparse.ArgumentParser:
              "example:\n  RAILVIB_DATABASE_URL=postgresql://... railvib migrate")  # fmt: skip
     s.set_defaults(func=cmd_migrate)
 
+
+def _add_client_commands(sub) -> None:
+    """``submit`` (to a server), ``plot`` and ``assess`` (of documents and signals)."""
     s = _sub(sub, "submit", "submit a scenario to a railvib server",
              "prints the job id on stdout; with --wait, progress on stderr.\nexamples:\n"
              "  railvib submit scenario.json\n"
@@ -501,11 +517,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("rest", nargs=argparse.REMAINDER, help="the arguments of railvib assess")
     s.set_defaults(func=cmd_assess)
-
-    from app.cli_service import add_commands
-
-    add_commands(sub)  # keys, batch, beat (issue 16)
-    return p
 
 
 def main(argv: list[str] | None = None) -> int:
