@@ -43,6 +43,7 @@ receivers; z -> 0 tends to the surface result, tests/test_ground_depth.py).
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -326,9 +327,25 @@ class StripGround:
         kx = np.abs(np.atleast_1d(np.asarray(kx, dtype=float)))
         y = np.atleast_1d(np.asarray(y, dtype=float))
         y_span = float(np.max(np.abs(y))) if y_span is None else float(y_span)
+        edges, b0 = self._ky_panels(frequency, float(kx.max(initial=0.0)), y_span, plain)
+        if kx.size < self.direct_below and not plain:
+            g = self._direct_sums(frequency, kx, y, edges, b0)
+        else:
+            g = self._grid_sums(frequency, kx, y, edges, b0, plain)
+        g /= np.pi
+        if self.depth > 0:
+            return g
+        q = np.sqrt(kx**2 + self._kappa(frequency) ** 2)
+        q = np.maximum(q, 1e-12)
+        return g + static_strip_integral(self._c_static(frequency), q, b=self.b, y=y)
+
+    def _ky_panels(
+        self, frequency: float, kx_top: float, y_span: float, plain: bool
+    ) -> tuple[np.ndarray, float]:
+        """The ky panel edges [rad/m] common to every kx row, and ``b0`` [rad/m]: below
+        it the rows with ``kx < b0`` get mapped nodes of their own (their peak)."""
         res = self.resolution
         ks_min, ks_max = self._ks(frequency)
-        kappa = self._kappa(frequency)
         b = self.b
         h_min = min((m.thickness for m in self.kernel.layers), default=np.inf)
         # common panels: poles (a quarter of their width) below 1.5 k_s, then sinc(ky b)
@@ -347,22 +364,18 @@ class StripGround:
         )
         # above the ground's wavenumbers the remainder is ~(k_s/k)^2 of the static kernel:
         # follow it to 3 kx, but not beyond 10 k_s past the strip's own scale
-        kx_top = float(kx.max(initial=0.0))
         k_end = max(k_end, min(3.0 * kx_top, 10.0 * ks_max + 40.0 / b) + 1e-9)
         if self.depth > 0:  # at depth z the integrand itself decays as exp(-k z)
             k_end = max(k_end, DEPTH_DECAY / self.depth)
         b0 = min(w_osc, w_pole) if ks_max > 0 else w_osc
-        edges = _common_edges(b0, w_pole, w_far, 1.5 * ks_max, k_end, res)
-        ky_c, wy_c = _gauss_panels(edges)
-        direct = kx.size < self.direct_below and not plain
-        # rows with |kx| >= b0 have no peak on [0, b0] (the compiled path gives them two
-        # common Gauss panels there); the others get mapped nodes of their own
-        near = np.ones(kx.size, bool) if direct or plain else kx < b0
-        ky_n, wy_n = _mapped_nodes(kx[near], b0)
-        k_top = float(np.sqrt(kx.max(initial=0.0) ** 2 + edges[-1] ** 2)) * 1.01 + 1e-9
-        rk = None if direct else self.radial(frequency, k_top)
-        # reference kernel N_ref = C / sqrt(k^2 + kappa^2); its strip integral in closed form
-        kap2 = kappa**2
+        return _common_edges(b0, w_pole, w_far, 1.5 * ks_max, k_end, res), b0
+
+    def _remainder(self, frequency: float, rk) -> Callable[[np.ndarray], np.ndarray]:
+        """``N(k) - N_ref(k)`` of squared wavenumbers [m/N m]: the kernel less the reference
+        ``C / sqrt(k^2 + kappa^2)``, whose strip integral is closed form; ``rk`` the radial
+        interpolant of the kernel, or ``None`` to evaluate it at the nodes themselves."""
+        ks_max = self._ks(frequency)[1]
+        kap2 = self._kappa(frequency) ** 2
         c_ref = self._c_ref(frequency)
 
         def remainder(kk2: np.ndarray) -> np.ndarray:
@@ -370,42 +383,57 @@ class StripGround:
             n_k = self._kernel_at(frequency, kk, ks_max) if rk is None else rk(kk)
             return n_k - c_ref / np.sqrt(kk2 + kap2)
 
-        def weight(ky: np.ndarray) -> np.ndarray:
-            return np.sinc(ky * b / np.pi)
+        return remainder
 
-        if direct:  # a few kx (moving loads): N at the nodes themselves
-            kx2 = (kx**2)[:, None]
-            w_y = cosine_weights(edges, y) * weight(ky_c)[:, None]
-            g = remainder(kx2 + ky_c[None, :] ** 2) @ w_y
-            f_n = remainder(kx2 + ky_n**2) * weight(ky_n) * wy_n
-            g += np.einsum("ij,ijk->ik", f_n, np.cos(ky_n[:, :, None] * y[None, None, :]))
-        elif plain:  # the plain numpy form of the same sums (reference, benchmarks)
+    def _strip_weight(self, ky: np.ndarray) -> np.ndarray:
+        """The uniform traction over the width ``2 b``: ``sinc(ky b)`` [-]."""
+        return np.sinc(ky * self.b / np.pi)
+
+    def _direct_sums(self, frequency, kx, y, edges, b0) -> np.ndarray:
+        """A few kx (moving loads): the kernel at the quadrature nodes themselves."""
+        ky_c, _ = _gauss_panels(edges)
+        ky_n, wy_n = _mapped_nodes(kx, b0)
+        remainder = self._remainder(frequency, None)
+        kx2 = (kx**2)[:, None]
+        w_y = cosine_weights(edges, y) * self._strip_weight(ky_c)[:, None]
+        g = remainder(kx2 + ky_c[None, :] ** 2) @ w_y
+        f_n = remainder(kx2 + ky_n**2) * self._strip_weight(ky_n) * wy_n
+        return g + np.einsum("ij,ijk->ik", f_n, np.cos(ky_n[:, :, None] * y[None, None, :]))
+
+    def _grid_sums(self, frequency, kx, y, edges, b0, plain) -> np.ndarray:
+        """Many kx: the kernel's radial interpolant, summed by the compiled fused loops of
+        :mod:`solver.track_ground.strip_sums`, or (``plain``) in numpy on the stored
+        (nkx, nky) integrand (the reference of ``benchmarks/bench_ground_train.py``)."""
+        ky_c, wy_c = _gauss_panels(edges)
+        # rows with |kx| >= b0 have no peak on [0, b0] (the compiled path gives them two
+        # common Gauss panels there); the others get mapped nodes of their own
+        near = np.ones(kx.size, bool) if plain else kx < b0
+        ky_n, wy_n = _mapped_nodes(kx[near], b0)
+        k_top = float(np.sqrt(kx.max(initial=0.0) ** 2 + edges[-1] ** 2)) * 1.01 + 1e-9
+        rk = self.radial(frequency, k_top)
+        weight = self._strip_weight
+        if plain:
+            remainder = self._remainder(frequency, rk)
             kx2 = (kx**2)[:, None]
             f_c = remainder(kx2 + ky_c[None, :] ** 2) * (weight(ky_c) * wy_c)[None, :]
             f_n = remainder(kx2 + ky_n**2) * weight(ky_n) * wy_n
             g = f_c @ np.cos(np.multiply.outer(ky_c, y))
-            g += np.einsum("ij,ijk->ik", f_n, np.cos(ky_n[:, :, None] * y[None, None, :]))
-        else:
-            args = (rk.k, rk.kn, c_ref, kap2)
-            kx2 = kx**2
-            g = np.empty((kx.size, y.size), dtype=complex)
-            # the far rows' two panels on [0, b0] come first: the weights on ``edges``
-            # are the rest of the same array (each panel's product rule is its own)
-            full = np.concatenate([[0.0, 0.5 * b0], edges])
-            ky_f, _ = _gauss_panels(full)
-            w_f = cosine_weights(full, y) * weight(ky_f)[:, None]
-            if np.any(~near):
-                g[~near] = strip_sums.common_sums(kx2[~near], ky_f, w_f, *args)
-            if np.any(near):
-                head = 2 * _GAUSS
-                g[near] = strip_sums.common_sums(kx2[near], ky_f[head:], w_f[head:], *args)
-                g[near] += strip_sums.row_sums(kx2[near], ky_n, weight(ky_n) * wy_n, y, *args)
-        g /= np.pi
-        if self.depth > 0:
-            return g
-        q = np.sqrt(kx**2 + kap2)
-        q = np.maximum(q, 1e-12)
-        return g + static_strip_integral(self._c_static(frequency), q, b, y)
+            return g + np.einsum("ij,ijk->ik", f_n, np.cos(ky_n[:, :, None] * y[None, None, :]))
+        args = (rk.k, rk.kn, self._c_ref(frequency), self._kappa(frequency) ** 2)
+        kx2 = kx**2
+        g = np.empty((kx.size, y.size), dtype=complex)
+        # the far rows' two panels on [0, b0] come first: the weights on ``edges``
+        # are the rest of the same array (each panel's product rule is its own)
+        full = np.concatenate([[0.0, 0.5 * b0], edges])
+        ky_f, _ = _gauss_panels(full)
+        w_f = cosine_weights(full, y) * weight(ky_f)[:, None]
+        if np.any(~near):
+            g[~near] = strip_sums.common_sums(kx2[~near], ky_f, w_f, *args)
+        if np.any(near):
+            head = 2 * _GAUSS
+            g[near] = strip_sums.common_sums(kx2[near], ky_f[head:], w_f[head:], *args)
+            g[near] += strip_sums.row_sums(kx2[near], ky_n, weight(ky_n) * wy_n, y, *args)
+        return g
 
     def static_limit(self, kx: np.ndarray, y: np.ndarray = (0.0,)) -> np.ndarray:
         """The static strip flexibility of a homogeneous half-space (Boussinesq), (nkx, ny)."""
