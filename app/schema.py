@@ -342,10 +342,16 @@ class Analysis(Strict):
 
 
 class Receiver(Strict):
+    """A receiver (CONTRACT §2 ``receivers[i]``): at ``x`` along the track and ``y``
+    across it on the ground surface, or at depth ``z`` > 0 below it (in the soil:
+    a slab_on_ground track, a ballasted or slab_beam track on foundation 'ground', or a
+    tunnel, outside the lining's outer radius), or on the tunnel lining at
+    ``tunnel_wall_angle`` (from the invert)."""
+
     name: str = Field(pattern=r"^[A-Za-z0-9_\-]{1,64}$")
     x: Position
     y: Position | None = None
-    z: Q(LENGTH, "depth below the surface", ge=0.0, le=1.0e3) | None = None
+    z: Q(LENGTH, "depth below the ground surface", ge=0.0, le=1.0e3) | None = None
     quantity: Literal["displacement", "velocity", "acceleration"]
     tunnel_wall_angle: WallAngle | None = None  # issue 10: on the tunnel lining
 
@@ -391,18 +397,37 @@ class Scenario(Strict):
         if deep and track is not None:
             # depth receivers: the strip kernels of the 2.5D track on the layered ground
             # (solver.track_ground) and the slab-on-ground's modal traction
-            # (solver.slab_ground) put an interface at z; the tunnel's surface correction
-            # gives the surface only
+            # (solver.slab_ground) put an interface at z; the tunnel's PiP soil field plus
+            # the field its free surface and layers reflect (solver.tunnel.model
+            # point_kernel) is known anywhere in the soil outside the lining
             on_ground = track.model == "slab_on_ground" or (
-                track.model in ("ballasted", "slab_beam") and track.foundation == "ground"
+                track.model in ("ballasted", "slab_beam")
+                and track.foundation in ("ground", "tunnel")
             )
             if not on_ground:
                 raise ValueError(
                     f"{', '.join(deep)}: receivers at depth (z > 0) are computed for a "
                     "slab_on_ground track or a ballasted or slab_beam track with "
-                    f"track.foundation 'ground' only; track.model {track.model!r} with "
-                    f"foundation {track.foundation!r} gives ground-surface receivers (z = 0)"
+                    f"track.foundation 'ground' or 'tunnel' only; track.model {track.model!r} "
+                    f"with foundation {track.foundation!r} gives ground-surface receivers (z = 0)"
                 )
+            tunnel = getattr(track, "tunnel", None)
+            if track.foundation == "tunnel" and tunnel is not None:
+                r_o = tunnel.inner_radius + tunnel.lining_thickness
+                inside = [
+                    f"receivers[{i}].z ({r.name}: {math.hypot(r.y, r.z - tunnel.axis_depth):.4g} m "
+                    "from the axis)"
+                    for i, r in enumerate(receivers)
+                    if r.z
+                    and r.y is not None
+                    and math.hypot(r.y, r.z - tunnel.axis_depth) < r_o * (1.0 - 1e-9)
+                ]
+                if inside:
+                    raise ValueError(
+                        f"{', '.join(inside)}: a soil receiver must lie outside the tunnel's "
+                        f"outer radius {r_o:g} m (axis at depth {tunnel.axis_depth:g} m); "
+                        "receivers on the lining take tunnel_wall_angle"
+                    )
         walls_deep = [
             f"receivers[{i}].z ({r.name})"
             for i, r in enumerate(receivers)

@@ -1,4 +1,5 @@
-"""Schema of the tunnel foundation (CONTRACT §6.1 ``track.tunnel``, wall receivers).
+"""Schema of the tunnel foundation (CONTRACT §6.1 ``track.tunnel``, wall receivers; soil
+receivers at depth are checked against the lining in :mod:`app.schema`).
 
 :mod:`app.track_schema` takes :class:`Tunnel` (a slab_beam track's ``tunnel``) and
 :mod:`app.schema` calls :func:`check_tunnel` from its cross-checks. Every error names its field.
@@ -98,4 +99,7 @@ def check_tunnel(scenario: Any) -> None:
         )
     for r in scenario.receivers:
         if r.tunnel_wall_angle is None and r.y is None:
-            raise ValueError(f"receiver {r.name} needs y (ground surface) or tunnel_wall_angle")
+            raise ValueError(
+                f"receiver {r.name} needs y (in the soil: on the ground surface or at depth z) "
+                "or tunnel_wall_angle"
+            )

@@ -183,13 +183,16 @@ def test_negative_depth_is_refused_naming_the_field():
     assert "receivers[0].z" in _error_paths(doc)
 
 
-def test_depth_on_a_tunnel_track_is_refused_naming_receivers():
-    """The tunnel's surface receivers come from the free-surface correction at z = 0:
-    a depth there is a 422 naming ``receivers`` (message names receivers[i].z)."""
+def test_depth_in_a_tunnel_lining_is_refused_naming_receivers():
+    """Soil receivers at depth round a tunnel are computed (tests/test_tunnel_depth.py);
+    one inside the tunnel's outer radius is a 422 naming ``receivers`` (message names
+    receivers[i].z)."""
     if not METRO.exists():
         pytest.skip("shared scenarios-next not available")
     doc = json.loads(METRO.read_text())
     doc["receivers"][1]["z"] = "2 m"
+    validate(doc)
+    doc["receivers"][1]["z"] = "18 m"  # 2 m above the axis, inside the 3 m outer radius
     with pytest.raises(ScenarioError) as exc:
         validate(doc)
     assert any(p.startswith("receivers") for p, _ in exc.value.errors)

@@ -35,7 +35,7 @@ import numba
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from solver.ground.layered import halfspace_stiffness, layer_stiffness
+from solver.ground.layered import halfspace_stiffness, layer_stiffness, split_at_depth
 from solver.ground.media import ComplexMedium
 from solver.tunnel.cavity import kve_orders, radial_wavenumbers
 from solver.tunnel.wavenumber import Quadrature, panel_quadrature
@@ -131,6 +131,18 @@ def stack_response(
     """Vertical surface displacement per incident up-going displacement at the top of
     ``host``, (nk, 2) [-] for the P-SV components ``(u_rho, u_z)`` at radial wavenumbers
     ``k`` [rad/m] (module docstring, step 2). SH moves the surface horizontally only."""
+    u = _stack_solution(layers, host, omega, k)
+    # solver.ground.layered's convention exp(-i k x): its u_x is -u_rho
+    return np.stack([-u[:, 1, 0], u[:, 1, 1]], axis=-1)
+
+
+def _stack_solution(
+    layers: list[ComplexMedium], host: ComplexMedium, omega: float, k: np.ndarray
+) -> np.ndarray:
+    """Displacements (u_x', u_z) of every interface of the stack, surface first, per
+    incident up-going displacement at the top of ``host``: (nk, n, 2) in the convention
+    of :mod:`solver.ground.layered` (``exp(-i k x)``, ``u_x' = -u_rho``), columns the
+    incident ``(u_x', u_z)`` (module docstring, step 2)."""
     kk = np.maximum(np.asarray(k, dtype=float), 1e-9)
     k_h = halfspace_stiffness(host, omega, kk)
     mirror = np.array([1.0, -1.0])
@@ -143,9 +155,66 @@ def stack_response(
     big[:, n - 2 :, n - 2 :] += k_h
     rhs = np.zeros((kk.size, n, 2), dtype=complex)
     rhs[:, n - 2 :, :] = f_eq
-    u = np.linalg.solve(big, rhs)  # (nk, n, 2): columns per incident (u_x', u_z)
-    # solver.ground.layered's convention exp(-i k x): its u_x is -u_rho
-    return np.stack([-u[:, 1, 0], u[:, 1, 1]], axis=-1)
+    return np.linalg.solve(big, rhs)  # (nk, n, 2): columns per incident (u_x', u_z)
+
+
+def layer_response(
+    layers: list[ComplexMedium], host: ComplexMedium, omega: float, k: np.ndarray, depth: float
+) -> np.ndarray:
+    """Vertical displacement at ``depth`` [m] below the surface, within the layers
+    (``0 < depth <=`` their base), per incident up-going displacement ``(u_rho, u_z)``
+    at the top of ``host``: (nk, 2) [-], the whole field there (incident and scattered
+    are one wave field in the layers). The layer holding ``depth`` is cut in two of its
+    own medium (:func:`solver.ground.layered.split_at_depth`; Kausel & Roesset 1981,
+    sec. 3) and the stack solved as :func:`stack_response`."""
+    if float(depth) > sum(float(m.thickness) for m in layers) + 1e-9:
+        raise ValueError("layer_response: depth below the layers (use scattered_at_top)")
+    stack, index = split_at_depth(layers, host, float(depth))
+    u = _stack_solution(stack, host, omega, k)
+    row = 2 * index + 1
+    return np.stack([-u[:, row, 0], u[:, row, 1]], axis=-1)
+
+
+def scattered_at_top(
+    layers: list[ComplexMedium], host: ComplexMedium, omega: float, k: np.ndarray
+) -> np.ndarray:
+    """The scattered (down-going) displacement ``(u_rho, u_z)`` at the top of ``host``
+    per incident up-going ``(u_rho, u_z)`` there: (nk, 2, 2) [-], the interface's
+    displacement minus the incident field's (module docstring, step 2; homogeneous
+    half-space at vertical incidence: the identity, the reflection that doubles the
+    surface motion)."""
+    u = _stack_solution(layers, host, omega, k)[:, -2:, :] - np.eye(2)
+    m = np.array([-1.0, 1.0])  # exp(-i k x) <-> exp(+i k rho): u_x' = -u_rho
+    return m[None, :, None] * u * m[None, None, :]
+
+
+def downgoing_vertical(medium: ComplexMedium, omega: float, k: np.ndarray, depth: float):
+    """Vertical displacement at ``depth`` [m] below the top of a half-space of
+    ``medium`` per displacement ``(u_rho, u_z)`` of a down-going P-SV field at its top:
+    ``(p_rho, p_z)``, each of the shape of ``k`` [rad/m] (radial wavenumber, > 0).
+
+    The field is the two down-going waves of :mod:`solver.ground.layered` (P:
+    ``(u_x', u_z) = (-i k, -a) e^{-a z}``, SV: ``(b, -i k) e^{-b z}``, ``a, b =
+    sqrt(k^2 - k_p,s^2)``), matched to the top displacement: ``u(z) = D(z) D(0)^-1
+    u(0)``, whose vertical row is ``[i a k (E_a - E_b), a b E_a - k^2 E_b] / (a b - k^2)``
+    (``E = e^{-a z}, e^{-b z}``), written without cancellation:
+    ``a b - k^2 = (k_p^2 k_s^2 - k^2 (k_p^2 + k_s^2)) / (a b + k^2)`` and
+    ``E_a - E_b = E_b expm1(-(a - b) z)``, ``a - b = (k_s^2 - k_p^2) / (a + b)``.
+    ``depth`` 0 gives ``(0, 1)``.
+    """
+    k = np.asarray(k, dtype=float)
+    k_p, k_s = medium.wavenumbers(omega)
+    kp2, ks2, k2 = k_p * k_p, k_s * k_s, k * k
+    a = np.sqrt(k2 - kp2 + 0j)
+    b = np.sqrt(k2 - ks2 + 0j)
+    det = (kp2 * ks2 - k2 * (kp2 + ks2)) / (a * b + k2)
+    e_b = np.exp(-b * depth)
+    e_a = np.exp(-a * depth)
+    diff = e_b * np.expm1(-(ks2 - kp2) / (a + b) * depth)
+    # the + convention (u_rho = -u_x'): the u_rho column changes sign
+    p_rho = -1j * a * k * diff / det
+    p_z = (a * b * e_a - k2 * e_b) / det
+    return p_rho, p_z
 
 
 def surface_spectrum(
@@ -186,6 +255,65 @@ def surface_spectrum(
     vals = spline(k)
     r = vals[..., :2] + 1j * vals[..., 2:]
     return r[..., 0] * u_rho + r[..., 1] * incident[..., 2]
+
+
+def depth_spectrum(
+    layers: list[ComplexMedium],
+    host: ComplexMedium,
+    omega: float,
+    xi: np.ndarray,
+    ky: np.ndarray,
+    incident: np.ndarray,
+    depth: float,
+    nodes: np.ndarray | None = None,
+    exact: bool = False,
+) -> np.ndarray:
+    """:func:`surface_spectrum` at ``depth`` [m] > 0 below the surface: vertical
+    displacement spectrum (nxi, nky) for the up-going ``incident`` field met at the top
+    of ``host``.
+
+    In the layers (``depth`` up to their base) the whole field
+    (:func:`layer_response`); below them, in ``host``, the scattered field only
+    (:func:`scattered_at_top` carried down by :func:`downgoing_vertical` over
+    ``depth`` minus the layers' thickness), to which the caller adds the PiP
+    full-space field at the point itself (the incident field, whose plane-wave
+    expansion holds above the tunnel only). The stack's operator is splined over
+    ``nodes`` as in :func:`surface_spectrum` (or solved at every grid point, ``exact``);
+    the half-space's propagator, whose phase ``e^{-a z}`` turns faster with depth, is
+    evaluated exactly at every grid point.
+    """
+    xi2, ky2 = np.meshgrid(np.asarray(xi, float), np.asarray(ky, float), indexing="ij")
+    k = np.hypot(xi2, ky2)
+    kq = np.where(k > 0, k, 1e-9)
+    c, s = xi2 / kq, ky2 / kq
+    u_rho = c * incident[..., 0] + s * incident[..., 1]
+    base = sum(float(m.thickness) for m in layers)
+    in_layers = float(depth) <= base + 1e-9
+
+    def operator(kv: np.ndarray) -> np.ndarray:
+        if in_layers:
+            return layer_response(layers, host, omega, kv, depth)  # (nk, 2)
+        return scattered_at_top(layers, host, omega, kv).reshape(kv.size, 4)
+
+    if exact:
+        r = operator(k.ravel()).reshape(k.shape + (-1,))
+    else:
+        if nodes is None:
+            kyv = np.asarray(ky, float)
+            step = (kyv.max() - kyv.min()) / max(kyv.size, 1) / 2.0
+            nodes = np.linspace(0.0, float(k.max()) * (1 + 1e-9) + step, int(k.max() / step) + 3)
+        resp = operator(nodes)
+        spline = CubicSpline(nodes, np.concatenate([resp.real, resp.imag], axis=-1), axis=0)
+        vals = spline(k)
+        half = resp.shape[-1]
+        r = vals[..., :half] + 1j * vals[..., half:]
+    if in_layers:
+        return r[..., 0] * u_rho + r[..., 1] * incident[..., 2]
+    # scattered (u_rho, u_z) at the top of host, then down to the receiver
+    sc_rho = r[..., 0] * u_rho + r[..., 1] * incident[..., 2]
+    sc_z = r[..., 2] * u_rho + r[..., 3] * incident[..., 2]
+    p_rho, p_z = downgoing_vertical(host, omega, kq, float(depth) - base)
+    return p_rho * sc_rho + p_z * sc_z
 
 
 #: the surface field of a wavenumber k is dropped where the evanescent decay from the
@@ -273,6 +401,7 @@ def ky_rule(
     y_max: float,
     refine=1.0,
     k_cut: float | None = None,
+    distance: float | None = None,
 ):
     """Panels over ``k_y`` in [0, K] for the surface integral (even in k_y for u_z).
 
@@ -283,7 +412,8 @@ def ky_rule(
     (the adaptive rule) only up to FINE_FACTOR times the largest shear wavenumber,
     beyond which the integrand is evanescent and smooth: there the panels are one
     period of ``cos(k_y y_max)`` wide and at most ``4 / depth`` (the integrand decays
-    as ``exp(-k_y depth)``), ``depth`` the distance from the tunnel to the surface.
+    as ``exp(-k_y depth)``), ``depth`` the distance from the tunnel to the surface, or
+    ``distance`` [m] when given (a receiver at depth: the shortest path of the waves).
     Without ``k_cut``, the fine panels run throughout (the plain reference).
     """
     ks = [float(np.real(m.wavenumbers(omega)[1])) for m in media]
@@ -297,5 +427,7 @@ def ky_rule(
         return panel_quadrature(edges)
     top = min(top, float(k_cut))
     depth = depth_below + sum(float(m.thickness) for m in media[:-1])
+    if distance is not None:
+        depth = float(distance)
     coarse = max(min(period, 4.0 / max(depth, 0.1)) / refine, width)
     return panel_quadrature(_fine_coarse_edges(top, FINE_FACTOR * max(ks), width, coarse))

@@ -14,6 +14,7 @@ asked for within ``tolerance``.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,9 @@ import numpy as np
 from solver.ground.media import ComplexMedium
 from solver.tunnel.pip import Lining, PipeInPipe, vertical_at
 from solver.tunnel.wavenumber import Quadrature, panel_quadrature, tunnel_quadrature
+
+#: a receiver closer to the ground surface than this [m] is on it (the surface kernel)
+SURFACE_TOLERANCE = 1e-9
 
 #: ring modes computed by default (n = 0 .. RING_MODES)
 RING_MODES = 30
@@ -223,4 +227,132 @@ class TunnelModel:
             self.layers, self.soil, omega, xk, kr.xi, inc, None if exact else nodes, exact
         )
         out[keep] = spec @ (kr.weight[:, None] * np.cos(np.outer(kr.xi, y)))
+        return out
+
+    def point_kernel(
+        self, frequency: float, points: np.ndarray, refine: float = 1.0, adaptive: bool = True
+    ) -> np.ndarray:
+        """Vertical (downward) soil displacement at points ``(y, z)`` [m] (lateral offset,
+        depth below the ground surface) per unit invert force, on the PiP rule:
+        (nxi, npoints) [m/N]; ``z`` 0 is :meth:`surface_kernel` (module
+        :mod:`solver.tunnel.halfspace_correction` for the rest, :meth:`point_kernel_at`)."""
+        points = np.atleast_2d(np.asarray(points, dtype=float))
+        f = max(float(frequency), MIN_FREQUENCY)
+        rule, modes = self.block(f)
+        return self.point_kernel_at(2.0 * np.pi * f, rule.xi, modes, points, refine, adaptive)
+
+    def point_kernel_at(
+        self,
+        omega: float,
+        xi: np.ndarray,
+        modes: np.ndarray,
+        points: np.ndarray,
+        refine: float = 1.0,
+        adaptive: bool = True,
+        ky_edges: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`point_kernel` for wall amplitudes ``modes`` (nxi, nn, 3) at ``xi``
+        [rad/m] and ``omega`` [rad/s] (arguments as :meth:`surface_kernel_at`).
+
+        Depth receivers (issue 9: ``receivers[i].z`` > 0), with the approximation of
+        Hussein et al. (2014) (the cavity does not re-scatter the field reflected by the
+        surface and the layers):
+
+        - in the layers above the tunnel's medium: the stack's whole field at that depth
+          (an interface put there, :func:`~solver.tunnel.halfspace_correction.layer_response`);
+        - in the medium holding the tunnel: the PiP full-space field at the point itself
+          (the soil's ring modes at its radius from the axis,
+          :meth:`solver.tunnel.pip.PipeInPipe.soil_modes_at`, vertical component at its
+          angle from the invert) plus the field the surface and the layers reflect down
+          (:func:`~solver.tunnel.halfspace_correction.depth_spectrum`).
+
+        Points must lie outside the lining (distance from the axis >= its outer radius).
+        """
+        points = np.atleast_2d(np.asarray(points, dtype=float))
+        xi = np.asarray(xi, dtype=float)
+        out = np.zeros((xi.size, points.shape[0]), dtype=complex)
+        for z in np.unique(points[:, 1]):
+            sel = np.nonzero(points[:, 1] == z)[0]
+            y = points[sel, 0]
+            if z <= SURFACE_TOLERANCE:
+                out[:, sel] = self.surface_kernel_at(
+                    omega, xi, modes, y, refine, adaptive, ky_edges
+                )
+            else:
+                out[:, sel] = self._depth_kernel(
+                    omega, xi, modes, y, float(z), refine, adaptive, ky_edges
+                )
+        return out
+
+    def _depth_kernel(
+        self,
+        omega: float,
+        xi: np.ndarray,
+        modes: np.ndarray,
+        y: np.ndarray,
+        z: float,
+        refine: float,
+        adaptive: bool,
+        ky_edges: np.ndarray | None,
+    ) -> np.ndarray:
+        """Vertical displacement kernel (nxi, ny) at lateral offsets ``y`` and one depth
+        ``z`` > 0 [m] (:meth:`point_kernel_at`)."""
+        from solver.tunnel import halfspace_correction as hc
+
+        if self.axis_depth is None:
+            raise ValueError("depth kernels need the tunnel's axis_depth")
+        below = self.axis_depth - self.host_depth
+        r_o = self.lining.outer_radius
+        media = [*self.layers, self.soil]
+        in_host = z > self.host_depth + SURFACE_TOLERANCE
+        out = np.zeros((xi.size, y.size), dtype=complex)
+        amp_all = self.pip.soil_amplitudes(omega, xi, modes)
+        if in_host:
+            # the PiP full-space field at the point (cylindrical coordinates of the
+            # tunnel: theta from the invert, straight down, towards +y)
+            zz = z - self.axis_depth
+            for j, yj in enumerate(y):
+                r = float(np.hypot(yj, zz))
+                if r < r_o * (1.0 - 1e-9):
+                    raise ValueError(
+                        f"point (y {yj:g} m, z {z:g} m) inside the tunnel's outer radius {r_o:g} m"
+                    )
+                theta = float(np.arctan2(yj, zz))
+                at = self.pip.soil_modes_at(omega, xi, amp_all, max(r, r_o))
+                out[:, j] = vertical_at(at, np.array([theta]))[:, 0]
+            # the reflected field travels at least from the tunnel to the top of its
+            # medium: no layer is counted in its decay (conservative)
+            path_layers: list[ComplexMedium] = []
+            distance = below
+        else:
+            # waves reach a point in the layers through the layers below it only
+            path_layers, top = [], 0.0
+            for m in self.layers:
+                h = float(m.thickness)
+                if top + h > z:
+                    path_layers.append(replace(m, thickness=top + h - max(top, z)))
+                top += h
+            distance = below + sum(float(m.thickness) for m in path_layers)
+        k_cut = None
+        keep = np.ones(xi.size, dtype=bool)
+        if adaptive:
+            k_cut = hc.evanescent_cutoff(path_layers, self.soil, omega, below - r_o)
+            keep = xi <= k_cut
+            if not keep.any():
+                return out
+        xk = xi[keep]
+        amp = amp_all[keep]
+        kr = hc.ky_rule(media, omega, below, float(np.abs(y).max()), refine, k_cut, distance)
+        if ky_edges is not None:
+            edges = np.unique(np.concatenate([kr.edges, np.asarray(ky_edges, dtype=float)]))
+            kr = panel_quadrature(edges[edges <= kr.edges[-1]])
+        inc = hc.incident_field(self.soil, omega, xk, amp, r_o, below, kr.xi)
+        nodes = None
+        if adaptive:
+            nodes = hc.stack_nodes(media, omega, float(np.hypot(xk.max(), kr.xi.max())), kr)
+        exact = ky_edges is not None
+        spec = hc.depth_spectrum(
+            self.layers, self.soil, omega, xk, kr.xi, inc, z, None if exact else nodes, exact
+        )
+        out[keep] += spec @ (kr.weight[:, None] * np.cos(np.outer(kr.xi, y)))
         return out

@@ -42,7 +42,7 @@ MAX_FFT = 2**21
 
 
 class TunnelReceiver:
-    """``receiver`` (on the tunnel wall or the ground surface) of ``track``.
+    """``receiver`` (on the tunnel wall, the ground surface or in the soil at depth) of ``track``.
 
     The ``points`` arguments of the :class:`solver.receivers.GroundTransferModel`
     methods give the number of outputs and their x offsets only: every output is this
@@ -53,20 +53,22 @@ class TunnelReceiver:
         self.track = track
         self.receiver = receiver
         self.on_wall = receiver.tunnel_wall_angle is not None
+        #: depth below the ground surface [m] of a soil receiver (0: on the surface)
+        self.depth = 0.0 if self.on_wall else float(receiver.z or 0.0)
 
     @property
     def distance(self) -> float:
         """Distance [m] from the rail forces' line (the invert) to the receiver: the chord
-        of the lining's inner surface on the wall, the invert's depth and the lateral
-        offset on the surface (at least the lining's thickness)."""
+        of the lining's inner surface on the wall, the invert's height above the receiver
+        and the lateral offset in the soil (at least the lining's thickness)."""
         lin = self.track.tunnel.lining
         if self.on_wall:
             chord = (
                 2.0 * lin.inner_radius * np.sin(0.5 * abs(float(self.receiver.tunnel_wall_angle)))
             )
             return max(chord, lin.thickness)
-        depth = float(self.track.tunnel.axis_depth or 0.0) + lin.inner_radius
-        return float(np.hypot(depth, float(self.receiver.y or 0.0)))
+        depth = float(self.track.tunnel.axis_depth or 0.0) + lin.inner_radius - self.depth
+        return max(float(np.hypot(depth, float(self.receiver.y or 0.0))), lin.thickness)
 
     def slowest_wave_speed(self) -> float:
         """The slowest shear wave speed of the soil around and above the tunnel [m/s]."""
@@ -81,13 +83,21 @@ class TunnelReceiver:
         if self.on_wall:
             theta = np.array([float(self.receiver.tunnel_wall_angle)])
             return rule.xi, tunnel.wall_kernel(f, theta)[:, 0]
+        if self.depth:
+            return rule.xi, tunnel.point_kernel(f, self._point())[:, 0]
         return rule.xi, tunnel.surface_kernel(f, np.array([float(self.receiver.y or 0.0)]))[:, 0]
+
+    def _point(self) -> np.ndarray:
+        """The soil receiver's ``(y, z)`` [m], (1, 2)."""
+        return np.array([[float(self.receiver.y or 0.0), self.depth]])
 
     def _direct(self, f: float, x: np.ndarray) -> np.ndarray:
         """``T(x, f)`` on the track rule (any ``x`` [m]), shape of ``x``."""
         rule, t = self.track.invert_force_kernel(f)
         if self.on_wall:
             where, kind = np.array([float(self.receiver.tunnel_wall_angle)]), "wall"
+        elif self.depth:
+            where, kind = self._point(), "point"
         else:
             where, kind = np.array([float(self.receiver.y or 0.0)]), "surface"
         kern = self.track._kernel(f, kind, where, t)[:, 0]
@@ -151,6 +161,10 @@ class TunnelReceiver:
         _, to_invert = self.track.chain(float(omega), xi, h_inv)
         if self.on_wall:
             kern = vertical_at(modes, np.array([float(self.receiver.tunnel_wall_angle)]))[0, 0]
+        elif self.depth:
+            kern = tunnel.point_kernel_at(
+                float(omega), xi, modes, self._point(), ky_edges=_graded_edges(float(kx))
+            )[0, 0]
         else:
             kern = tunnel.surface_kernel_at(
                 float(omega),

@@ -2,7 +2,9 @@
 
 ``tunnel.invert_receptance`` (CONTRACT §6.1): the lining's vertical invert displacement
 per unit vertical point force there, without the track. Receivers on the tunnel wall
-(``tunnel_wall_angle``, downward displacement) and on the ground surface (vertical):
+(``tunnel_wall_angle``, downward displacement), on the ground surface and in the soil at
+depth ``z`` > 0 outside the lining (vertical, downwards;
+:meth:`solver.tunnel.model.TunnelModel.point_kernel`):
 ``receiver.<name>.transfer`` per unit vertical rail force at the first wheel (both rails
 loaded alike, as for ``track.receptance``), and ``receiver.<name>.third_octave`` for the
 scenario's roughness with the wheels summed coherently
@@ -41,10 +43,17 @@ class _Receivers:
             th = np.array([self.receivers[i].tunnel_wall_angle for i in wall])
             dx = np.array([self.receivers[i].x - x_load for i in wall])
             out[:, wall] = self.track.wall_transfer(frequency, th, dx)
-        if ground:
-            y = np.array([self.receivers[i].y for i in ground])
-            dx = np.array([self.receivers[i].x - x_load for i in ground])
-            out[:, ground] = self.track.surface_transfer(frequency, y, dx)
+        surface = [i for i in ground if not self.receivers[i].z]
+        deep = [i for i in ground if self.receivers[i].z]
+        if surface:
+            y = np.array([self.receivers[i].y for i in surface])
+            dx = np.array([self.receivers[i].x - x_load for i in surface])
+            out[:, surface] = self.track.surface_transfer(frequency, y, dx)
+        if deep:
+            y = np.array([self.receivers[i].y for i in deep])
+            z = np.array([self.receivers[i].z for i in deep])
+            dx = np.array([self.receivers[i].x - x_load for i in deep])
+            out[:, deep] = self.track.point_transfer(frequency, y, z, dx)
         return out
 
 
@@ -129,7 +138,7 @@ def tunnel_series(scenario: Scenario, track: TunnelTrack, fd) -> list[Series]:
         where = (
             {"tunnel_wall_angle_rad": float(rec.tunnel_wall_angle), "x_m": float(rec.x)}
             if rec.tunnel_wall_angle is not None
-            else {"position_m": [float(rec.x), float(rec.y)]}
+            else {"position_m": [float(rec.x), float(rec.y)] + ([float(rec.z)] if rec.z else [])}
         )
         series.append(
             Series(

@@ -163,6 +163,8 @@ class TunnelTrack:
             coarse = self.tunnel.quadrature(f)
             if kind == "wall":
                 raw = self.tunnel.wall_kernel(f, where)
+            elif kind == "point":
+                raw = self.tunnel.point_kernel(f, where.reshape(-1, 2))
             else:
                 raw = self.tunnel.surface_kernel(f, where)
             hit = t[:, None] * _spline(coarse, raw, rule.xi)
@@ -193,6 +195,24 @@ class TunnelTrack:
         for i, f in enumerate(np.atleast_1d(frequency)):
             rule, t = self.invert_force_kernel(f)
             kern = self._kernel(f, "surface", y, t)
+            cosx = np.cos(np.outer(rule.xi, dx))
+            out[i] = np.einsum("xp,x,xp->p", kern, rule.weight, cosx)
+        return out
+
+    def point_transfer(
+        self, frequency: np.ndarray, y: np.ndarray, z: np.ndarray, dx: np.ndarray
+    ) -> np.ndarray:
+        """Vertical (downward) soil displacement at lateral offsets ``y`` [m], depths ``z``
+        [m] below the ground surface and distances ``dx`` [m] from the rail force, per
+        unit rail force (both rails), (nf, npoints) (:meth:`TunnelModel.point_kernel`)."""
+        where = np.stack(
+            np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(z, dtype=float)), axis=-1
+        ).reshape(-1, 2)
+        dx = np.broadcast_to(np.asarray(dx, dtype=float), where.shape[:1])
+        out = np.empty((np.size(frequency), where.shape[0]), dtype=complex)
+        for i, f in enumerate(np.atleast_1d(frequency)):
+            rule, t = self.invert_force_kernel(f)
+            kern = self._kernel(f, "point", where, t)
             cosx = np.cos(np.outer(rule.xi, dx))
             out[i] = np.einsum("xp,x,xp->p", kern, rule.weight, cosx)
         return out
