@@ -13,7 +13,11 @@ import numpy as np
 import pytest
 
 from solver.ground.media import ComplexMedium
-from solver.tunnel.halfspace_correction import incident_field, stack_response
+from solver.tunnel.halfspace_correction import (
+    incident_field,
+    incident_field_plain,
+    stack_response,
+)
 from solver.tunnel.model import TunnelModel
 from solver.tunnel.pip import Lining, PipeInPipe, horizontal_at, vertical_at
 from solver.tunnel.wavenumber import panel_quadrature
@@ -110,3 +114,17 @@ def test_adaptive_surface_rules_agree_with_the_plain_reference(f):
     fast = rule.inverse(model.surface_kernel(f, y).T)
     plain = rule.inverse(model.surface_kernel(f, y, adaptive=False).T)
     assert np.abs(fast / plain - 1).max() < 1e-3
+
+
+def test_compiled_incident_field_is_the_numpy_path():
+    """The fused incident-field kernel against its numpy reference
+    (:func:`incident_field_plain`, the same formulas): within 1e-12 of the largest."""
+    soil = _soil()
+    pip = PipeInPipe(LINING, soil)
+    w = 2 * np.pi * 30.0
+    xi = np.array([0.0, 0.05, 0.3, 0.8, 3.0])
+    amp = pip.soil_amplitudes(w, xi, pip.invert_modes(w, xi, 30))
+    ky = np.linspace(0.0, 6.0, 301)
+    fast = incident_field(soil, w, xi, amp, LINING.outer_radius, 6.0, ky)
+    plain = incident_field_plain(soil, w, xi, amp, LINING.outer_radius, 6.0, ky)
+    assert np.abs(fast - plain).max() < 1e-12 * np.abs(plain).max()

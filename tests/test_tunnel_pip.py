@@ -153,3 +153,22 @@ def test_invert_receptance_converges_in_wavenumber_and_ring_modes():
     assert np.abs(more / h - 1).max() < 0.015
     report = base.ring_modes_needed(f, np.radians([90.0]))
     assert 5 < report["needed"] <= 31 and report["computed"] == 31
+
+
+@pytest.mark.parametrize("shell", [True, False])
+def test_compiled_modes_and_amplitudes_are_the_numpy_path(shell):
+    """The fused kernel (:meth:`PipeInPipe.invert_modes_and_amplitudes`) against the
+    numpy path (:meth:`~PipeInPipe.invert_modes`, then
+    :meth:`~PipeInPipe.soil_amplitudes`): the same formulas, the wall modes within 1e-10
+    and the potentials within 1e-8 of the largest (measured 7e-16..4e-11 and up to 1.2e-9,
+    the most for the unlined cavity at 0.5 Hz, where the cavity's matrices cancel most)."""
+    soil = _soil()
+    pip = PipeInPipe(Lining(2.75, 0.25, 50e9, 0.3, 2500.0, 0.02), soil, shell=shell)
+    for f in (0.5, 20.0, 150.0):
+        w = 2 * np.pi * f
+        xi = np.linspace(0.0, 12.0, 97)
+        modes, amp = pip.invert_modes_and_amplitudes(w, xi, 24)
+        ref = pip.invert_modes(w, xi, 24)
+        ref_amp = pip.soil_amplitudes(w, xi, ref)
+        assert np.abs(modes - ref).max() < 1e-10 * np.abs(ref).max()
+        assert np.abs(amp - ref_amp).max() < 1e-8 * np.abs(ref_amp).max()

@@ -35,6 +35,7 @@ import numba
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from solver.ground import small_solve
 from solver.ground.layered import halfspace_stiffness, layer_stiffness, split_at_depth
 from solver.ground.media import ComplexMedium
 from solver.tunnel.cavity import kve_orders, radial_wavenumbers
@@ -74,6 +75,77 @@ def _plane_wave_sums(amp, u_minus, u_plus, inv_ratio):  # pragma: no cover - com
     return sm, sp
 
 
+@numba.njit(cache=True, nogil=True)
+def _incident_grid(
+    xi, ky, alpha, beta, ratio_p, ratio_s, amp, kve0_p, kve0_s, r_o, z_h, k_s2
+):  # pragma: no cover - compiled
+    """The incident field (nxi, nky, 3) of :func:`incident_field`, fused per grid point:
+    the plane-wave factors, the ring-mode sums (:func:`_plane_wave_sums`, with local
+    accumulators) and the displacement of the potentials, without grid-sized
+    temporaries."""
+    nxi, nn = ratio_p.shape
+    nky = ky.shape[0]
+    out = np.empty((nxi, nky, 3), dtype=np.complex128)
+    for i in range(nxi):
+        a = alpha[i]
+        b = beta[i]
+        inv_a = 1.0 / a
+        inv_b = 1.0 / b
+        x = xi[i]
+        ix = 1j * x
+        cx = k_s2 - x * x
+        for j in range(nky):
+            y = ky[j]
+            g_a = np.sqrt(y * y + a * a)
+            g_b = np.sqrt(y * y + b * b)
+            # P: phi
+            um = (y - g_a) * inv_a
+            up = -(y + g_a) * inv_a
+            pm = 1.0 + 0.0j
+            pp = 1.0 + 0.0j
+            a0 = amp[i, 0, 0]
+            sm0 = a0
+            sp0 = a0
+            for n in range(1, nn):
+                r = ratio_p[i, n]
+                pm = pm * (um * r)
+                pp = pp * (up * r)
+                c = amp[i, n, 0]
+                sm0 += c * pm
+                sp0 += c * pp
+            sc = np.pi / g_a * np.exp(a * r_o + g_a * z_h) / kve0_p[i]
+            phi = sc * 0.5 * (sm0 + sp0)
+            # S: psi (sin), chi (cos)
+            um = (y - g_b) * inv_b
+            up = -(y + g_b) * inv_b
+            pm = 1.0 + 0.0j
+            pp = 1.0 + 0.0j
+            a1 = amp[i, 0, 1]
+            a2 = amp[i, 0, 2]
+            sm1 = a1
+            sp1 = a1
+            sm2 = a2
+            sp2 = a2
+            for n in range(1, nn):
+                r = ratio_s[i, n]
+                pm = pm * (um * r)
+                pp = pp * (up * r)
+                c1 = amp[i, n, 1]
+                c2 = amp[i, n, 2]
+                sm1 += c1 * pm
+                sp1 += c1 * pp
+                sm2 += c2 * pm
+                sp2 += c2 * pp
+            sc = np.pi / g_b * np.exp(b * r_o + g_b * z_h) / kve0_s[i]
+            psi = sc * (sm1 - sp1) * (-0.5j)
+            chi = sc * 0.5 * (sm2 + sp2)
+            iy = 1j * y
+            out[i, j, 0] = ix * phi + cx * chi
+            out[i, j, 1] = iy * phi - g_b * psi + ix * iy * chi
+            out[i, j, 2] = g_a * phi + iy * psi + ix * g_b * chi
+    return out
+
+
 def incident_field(
     soil: ComplexMedium,
     omega: float,
@@ -84,6 +156,52 @@ def incident_field(
     ky: np.ndarray,
 ) -> np.ndarray:
     """Full-space displacement spectrum at a plane ``depth_below`` [m] above the axis.
+
+    ``amplitudes`` (nxi, nn, 3) soil potentials normalised at ``r_o``
+    (:meth:`solver.tunnel.pip.PipeInPipe.soil_amplitudes`), ``ky`` (nky,) [rad/m].
+    Returns ``(u_x, u_y, u_z)`` spectra (nxi, nky, 3) [m per unit of the modal load],
+    such that ``u(x, y) = (1/2pi)^2 int int u e^{i xi x + i k_y y}`` at that plane.
+    Compiled (:func:`_incident_grid`); :func:`incident_field_plain` is the same in numpy.
+    """
+    xi = np.asarray(xi, dtype=float)
+    ky = np.asarray(ky, dtype=float)
+    alpha, beta = radial_wavenumbers(soil, omega, xi)  # (nxi,)
+    k_s2 = complex(soil.wavenumbers(omega)[1] ** 2)
+    nn = amplitudes.shape[1]
+    ratios, kve0 = [], []
+    for kappa in (alpha, beta):
+        table = kve_orders(nn, kappa * r_o)  # (nxi, nn + 1)
+        ratio = np.ones((xi.shape[0], nn), dtype=complex)
+        ratio[:, 1:] = table[:, : nn - 1] / table[:, 1:nn]  # kve_{n-1} / kve_n
+        ratios.append(ratio)
+        kve0.append(np.ascontiguousarray(table[:, 0]))
+    return _incident_grid(
+        xi,
+        ky,
+        np.ascontiguousarray(alpha, dtype=complex),
+        np.ascontiguousarray(beta, dtype=complex),
+        ratios[0],
+        ratios[1],
+        np.ascontiguousarray(amplitudes, dtype=complex),
+        kve0[0],
+        kve0[1],
+        float(r_o),
+        -float(depth_below),
+        k_s2,
+    )
+
+
+def incident_field_plain(
+    soil: ComplexMedium,
+    omega: float,
+    xi: np.ndarray,
+    amplitudes: np.ndarray,
+    r_o: float,
+    depth_below: float,
+    ky: np.ndarray,
+) -> np.ndarray:
+    """:func:`incident_field` in numpy with the plane-wave sums compiled apart (the plain
+    reference of the fused kernel; the same formulas).
 
     ``amplitudes`` (nxi, nn, 3) soil potentials normalised at ``r_o``
     (:meth:`solver.tunnel.pip.PipeInPipe.soil_amplitudes`), ``ky`` (nky,) [rad/m].
@@ -155,7 +273,8 @@ def _stack_solution(
     big[:, n - 2 :, n - 2 :] += k_h
     rhs = np.zeros((kk.size, n, 2), dtype=complex)
     rhs[:, n - 2 :, :] = f_eq
-    return np.linalg.solve(big, rhs)  # (nk, n, 2): columns per incident (u_x', u_z)
+    # (nk, n, 2): columns per incident (u_x', u_z); compiled small solves (partial pivoting)
+    return small_solve.solve(big, rhs)
 
 
 def layer_response(

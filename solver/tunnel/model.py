@@ -70,6 +70,7 @@ class TunnelModel:
         self.xi_top = xi_top
         self.x_max = float(x_max)
         self._cache: dict[float, tuple[Quadrature, np.ndarray]] = {}
+        self._amplitudes: dict[float, np.ndarray] = {}
         self.attrs: dict[str, Any] = {
             "ring_modes_computed": self.n_modes + 1,
             "min_frequency_Hz": MIN_FREQUENCY,
@@ -96,10 +97,20 @@ class TunnelModel:
         hit = self._cache.get(f)
         if hit is None:
             rule = self._rule(f)
-            modes = self.pip.invert_modes(2.0 * np.pi * f, rule.xi, self.n_modes)
+            modes, amp = self.pip.invert_modes_and_amplitudes(
+                2.0 * np.pi * f, rule.xi, self.n_modes
+            )
             hit = (rule, modes)
             self._cache[f] = hit
+            self._amplitudes[f] = amp
         return hit
+
+    def soil_amplitudes(self, frequency: float) -> np.ndarray:
+        """The soil's potential amplitudes (nxi, nn, 3) of :meth:`block`'s wall modes
+        (:meth:`solver.tunnel.pip.PipeInPipe.soil_amplitudes`, kept with them)."""
+        f = max(float(frequency), MIN_FREQUENCY)
+        self.block(f)
+        return self._amplitudes[f]
 
     def invert_kernel(self, frequency: float, n_modes: int | None = None) -> np.ndarray:
         """``H_inv(xi)`` [m/N per unit force at wavenumber xi], (nxi,) on the rule."""
@@ -177,7 +188,8 @@ class TunnelModel:
         f = max(float(frequency), MIN_FREQUENCY)
         omega = 2.0 * np.pi * f
         rule, modes = self.block(f)
-        return self.surface_kernel_at(omega, rule.xi, modes, y, refine, adaptive)
+        amp = self.soil_amplitudes(f)
+        return self.surface_kernel_at(omega, rule.xi, modes, y, refine, adaptive, amplitudes=amp)
 
     def surface_kernel_at(
         self,
@@ -188,13 +200,15 @@ class TunnelModel:
         refine: float = 1.0,
         adaptive: bool = True,
         ky_edges: np.ndarray | None = None,
+        amplitudes: np.ndarray | None = None,
     ) -> np.ndarray:
         """:meth:`surface_kernel` for wall amplitudes ``modes`` (nxi, nn, 3) at
         wavenumbers ``xi`` [rad/m] and ``omega`` [rad/s] (any pairs, e.g. a moving load's
         ``omega = xi v``); (nxi, ny) [m/N]. ``ky_edges`` [rad/m]: extra k_y panel edges
         merged into the rule (a moving load's kernel varies on the scale of ``xi``
         near ``k_y = 0``), and the stack solved at every node rather than splined
-        (:func:`~solver.tunnel.halfspace_correction.surface_spectrum`, ``exact``)."""
+        (:func:`~solver.tunnel.halfspace_correction.surface_spectrum`, ``exact``).
+        ``amplitudes``: the soil's potentials of ``modes`` when known (otherwise solved)."""
         from solver.tunnel import halfspace_correction as hc
 
         if self.axis_depth is None:
@@ -213,7 +227,10 @@ class TunnelModel:
             if not keep.any():
                 return out
         xk = xi[keep]
-        amp = self.pip.soil_amplitudes(omega, xk, modes[keep])
+        if amplitudes is None:
+            amp = self.pip.soil_amplitudes(omega, xk, modes[keep])
+        else:
+            amp = amplitudes[keep]
         kr = hc.ky_rule(media, omega, below, float(np.abs(y).max()), refine, k_cut)
         if ky_edges is not None:
             edges = np.unique(np.concatenate([kr.edges, np.asarray(ky_edges, dtype=float)]))
@@ -239,7 +256,9 @@ class TunnelModel:
         points = np.atleast_2d(np.asarray(points, dtype=float))
         f = max(float(frequency), MIN_FREQUENCY)
         rule, modes = self.block(f)
-        return self.point_kernel_at(2.0 * np.pi * f, rule.xi, modes, points, refine, adaptive)
+        return self.point_kernel_at(
+            2.0 * np.pi * f, rule.xi, modes, points, refine, adaptive, None, self.soil_amplitudes(f)
+        )
 
     def point_kernel_at(
         self,
@@ -250,6 +269,7 @@ class TunnelModel:
         refine: float = 1.0,
         adaptive: bool = True,
         ky_edges: np.ndarray | None = None,
+        amplitudes: np.ndarray | None = None,
     ) -> np.ndarray:
         """:meth:`point_kernel` for wall amplitudes ``modes`` (nxi, nn, 3) at ``xi``
         [rad/m] and ``omega`` [rad/s] (arguments as :meth:`surface_kernel_at`).
@@ -271,16 +291,18 @@ class TunnelModel:
         points = np.atleast_2d(np.asarray(points, dtype=float))
         xi = np.asarray(xi, dtype=float)
         out = np.zeros((xi.size, points.shape[0]), dtype=complex)
+        if amplitudes is None:
+            amplitudes = self.pip.soil_amplitudes(omega, xi, modes)
         for z in np.unique(points[:, 1]):
             sel = np.nonzero(points[:, 1] == z)[0]
             y = points[sel, 0]
             if z <= SURFACE_TOLERANCE:
                 out[:, sel] = self.surface_kernel_at(
-                    omega, xi, modes, y, refine, adaptive, ky_edges
+                    omega, xi, modes, y, refine, adaptive, ky_edges, amplitudes
                 )
             else:
                 out[:, sel] = self._depth_kernel(
-                    omega, xi, modes, y, float(z), refine, adaptive, ky_edges
+                    omega, xi, amplitudes, y, float(z), refine, adaptive, ky_edges
                 )
         return out
 
@@ -288,7 +310,7 @@ class TunnelModel:
         self,
         omega: float,
         xi: np.ndarray,
-        modes: np.ndarray,
+        amp_all: np.ndarray,
         y: np.ndarray,
         z: float,
         refine: float,
@@ -296,7 +318,8 @@ class TunnelModel:
         ky_edges: np.ndarray | None,
     ) -> np.ndarray:
         """Vertical displacement kernel (nxi, ny) at lateral offsets ``y`` and one depth
-        ``z`` > 0 [m] (:meth:`point_kernel_at`)."""
+        ``z`` > 0 [m] (:meth:`point_kernel_at`) from the soil's potential amplitudes
+        ``amp_all`` (nxi, nn, 3)."""
         from solver.tunnel import halfspace_correction as hc
 
         if self.axis_depth is None:
@@ -306,7 +329,6 @@ class TunnelModel:
         media = [*self.layers, self.soil]
         in_host = z > self.host_depth + SURFACE_TOLERANCE
         out = np.zeros((xi.size, y.size), dtype=complex)
-        amp_all = self.pip.soil_amplitudes(omega, xi, modes)
         if in_host:
             # the PiP full-space field at the point (cylindrical coordinates of the
             # tunnel: theta from the invert, straight down, towards +y)

@@ -21,12 +21,133 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from solver.damping import modulus_factor
 from solver.ground.media import ComplexMedium
-from solver.tunnel.cavity import cavity_stiffness, displacement_traction_matrices, inv3
+from solver.tunnel.cavity import (
+    cavity_stiffness,
+    displacement_traction_matrices,
+    inv3,
+    kve_orders,
+    radial_wavenumbers,
+)
 from solver.tunnel.shell import shell_polynomial
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _inv3(m):  # pragma: no cover - compiled
+    """Inverse of one 3 x 3 complex matrix by the adjugate (as :func:`cavity.inv3`)."""
+    a, b, c = m[0, 0], m[0, 1], m[0, 2]
+    d, e, f = m[1, 0], m[1, 1], m[1, 2]
+    g, h, i = m[2, 0], m[2, 1], m[2, 2]
+    co00, co01, co02 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * co00 + b * co01 + c * co02
+    out = np.empty((3, 3), dtype=np.complex128)
+    out[0, 0], out[1, 0], out[2, 0] = co00 / det, co01 / det, co02 / det
+    out[0, 1] = (c * h - b * i) / det
+    out[0, 2] = (b * f - c * e) / det
+    out[1, 1] = (a * i - c * g) / det
+    out[1, 2] = (c * d - a * f) / det
+    out[2, 1] = (b * g - a * h) / det
+    out[2, 2] = (a * e - b * d) / det
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _modes_kernel(
+    xi, alpha, beta, tab_a, tab_b, mu, lam, k_p2, r, ratio, coeff, mass, shell, load
+):  # pragma: no cover - compiled
+    """Wall modes and soil amplitudes (nxi, nn, 3) per wavenumber and ring mode, fused:
+    the soil's ``U`` and ``T`` at the cavity (:func:`cavity.displacement_traction_matrices`
+    with ``a = r``: every ``K_n`` ratio is 1 there), ``K = K_shell - m I + ratio (-T U^-1)``
+    and ``q = K^-1 f``, ``A = U^-1 q`` (:meth:`PipeInPipe.invert_modes`,
+    :meth:`PipeInPipe.soil_amplitudes`). ``tab_a``, ``tab_b`` (nxi, nn + 1) the scaled
+    ``K_n`` of ``alpha r``, ``beta r`` (:func:`cavity.kve_orders`)."""
+    nxi = xi.shape[0]
+    nn = load.shape[0]
+    modes = np.empty((nxi, nn, 3), dtype=np.complex128)
+    amps = np.empty((nxi, nn, 3), dtype=np.complex128)
+    u = np.empty((3, 3), dtype=np.complex128)
+    t = np.empty((3, 3), dtype=np.complex128)
+    k = np.empty((3, 3), dtype=np.complex128)
+    dur = np.empty(3, dtype=np.complex128)
+    dut = np.empty(3, dtype=np.complex128)
+    dux = np.empty(3, dtype=np.complex128)
+    for i in range(nxi):
+        x = xi[i]
+        al = alpha[i]
+        be = beta[i]
+        za = al * r
+        zb = be * r
+        ix = 1j * x
+        x2 = x * x
+        x3 = x2 * x
+        x4 = x2 * x2
+        for n in range(nn):
+            fn = float(n)
+            nm = n - 1 if n >= 1 else 1
+            ka = 1.0 + 0.0j
+            kb = 1.0 + 0.0j
+            dka = -0.5 * (tab_a[i, nm] + tab_a[i, n + 1]) / tab_a[i, n]
+            dkb = -0.5 * (tab_b[i, nm] + tab_b[i, n + 1]) / tab_b[i, n]
+            ddka = (1.0 + fn * fn / (za * za)) * ka - dka / za
+            ddkb = (1.0 + fn * fn / (zb * zb)) * kb - dkb / zb
+            nr = fn / r
+            u[0, 0] = al * dka
+            u[0, 1] = nr * kb
+            u[0, 2] = ix * be * dkb
+            u[1, 0] = -nr * ka
+            u[1, 1] = -be * dkb
+            u[1, 2] = -ix * nr * kb
+            u[2, 0] = ix * ka
+            u[2, 1] = 0.0
+            u[2, 2] = -(be * be) * kb
+            dur[0] = al * al * ddka
+            dur[1] = -fn / (r * r) * kb + nr * be * dkb
+            dur[2] = ix * be * be * ddkb
+            dut[0] = fn / (r * r) * ka - nr * al * dka
+            dut[1] = -(be * be) * ddkb
+            dut[2] = ix * fn / (r * r) * kb - ix * nr * be * dkb
+            dux[0] = ix * al * dka
+            dux[1] = 0.0
+            dux[2] = -(be * be * be) * dkb
+            for j in range(3):
+                phi = ka if j == 0 else 0.0
+                t[0, j] = -lam * k_p2 * phi + 2.0 * mu * dur[j]
+                t[1, j] = mu * (-nr * u[0, j] + dut[j] - u[1, j] / r)
+                t[2, j] = mu * (ix * u[0, j] + dux[j])
+            ui = _inv3(u)
+            for p in range(3):
+                for q in range(3):
+                    acc = t[p, 0] * ui[0, q] + t[p, 1] * ui[1, q] + t[p, 2] * ui[2, q]
+                    soil = -acc
+                    if shell:
+                        ks = (
+                            coeff[0, n, p, q]
+                            + x * coeff[1, n, p, q]
+                            + x2 * coeff[2, n, p, q]
+                            + x3 * coeff[3, n, p, q]
+                            + x4 * coeff[4, n, p, q]
+                        )
+                        if p == q:
+                            ks = ks - mass
+                        k[p, q] = ks + ratio * soil
+                    else:
+                        k[p, q] = soil
+            ki = _inv3(k)
+            for p in range(3):
+                modes[i, n, p] = (
+                    ki[p, 0] * load[n, 0] + ki[p, 1] * load[n, 1] + ki[p, 2] * load[n, 2]
+                )
+            for p in range(3):
+                amps[i, n, p] = (
+                    ui[p, 0] * modes[i, n, 0]
+                    + ui[p, 1] * modes[i, n, 1]
+                    + ui[p, 2] * modes[i, n, 2]
+                )
+    return modes, amps
 
 
 @dataclass(frozen=True)
@@ -110,6 +231,45 @@ class PipeInPipe:
         load = np.zeros((n.size, 3))
         load[:, 0] = epsilon(n) / (2.0 * np.pi * self.load_radius)
         return self.solve(omega, xi, load)
+
+    def invert_modes_and_amplitudes(
+        self, omega: float, xi: np.ndarray, n_modes: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`invert_modes` and the soil's potential amplitudes for them
+        (:meth:`soil_amplitudes`), both (nxi, n_modes + 1, 3), from one evaluation of the
+        soil's matrices at the cavity (the inverse of ``U`` serves the cavity stiffness and
+        the amplitudes), compiled per wavenumber and mode (:func:`_modes_kernel`; the
+        numpy path :meth:`invert_modes` is its plain reference)."""
+        n = np.arange(n_modes + 1)
+        load = np.zeros((n.size, 3), dtype=complex)
+        load[:, 0] = epsilon(n) / (2.0 * np.pi * self.load_radius)
+        lin = self.lining
+        r_o = lin.outer_radius
+        xi = np.ascontiguousarray(xi, dtype=float)
+        alpha, beta = radial_wavenumbers(self.soil, omega, xi)
+        tab_a = kve_orders(n.size, alpha * r_o)
+        tab_b = kve_orders(n.size, beta * r_o)
+        k_p2 = complex(self.soil.wavenumbers(omega)[0] ** 2)
+        if self.shell:
+            coeff = np.ascontiguousarray(self._shell_coefficients(n.size)[:, : n.size])
+        else:
+            coeff = np.zeros((5, n.size, 3, 3), dtype=complex)
+        return _modes_kernel(
+            xi,
+            np.ascontiguousarray(alpha, dtype=complex),
+            np.ascontiguousarray(beta, dtype=complex),
+            np.ascontiguousarray(tab_a),
+            np.ascontiguousarray(tab_b),
+            complex(self.soil.shear_modulus),
+            complex(self.soil.lame_lambda),
+            k_p2,
+            float(r_o),
+            float(r_o / lin.mid_radius),
+            coeff,
+            float(lin.density * lin.thickness * omega**2),
+            bool(self.shell),
+            load,
+        )
 
     def solve(self, omega: float, xi: np.ndarray, load: np.ndarray) -> np.ndarray:
         """Wall amplitudes (nxi, nn, 3) [m] for load amplitudes ``load`` (nn, 3) [Pa].

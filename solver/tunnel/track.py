@@ -36,9 +36,7 @@ from solver.tunnel.wavenumber import Quadrature, panel_quadrature
 
 def _spline(rule: Quadrature, values: np.ndarray, xi: np.ndarray) -> np.ndarray:
     """Complex cubic spline of ``values`` (nxi, ...) over ``rule.xi`` at ``xi``; 0 beyond."""
-    re = CubicSpline(rule.xi, values.real, axis=0)(xi)
-    im = CubicSpline(rule.xi, values.imag, axis=0)(xi)
-    out = re + 1j * im
+    out = CubicSpline(rule.xi, np.asarray(values, dtype=complex), axis=0)(xi)
     out[xi > rule.xi[-1]] = 0.0
     return out
 

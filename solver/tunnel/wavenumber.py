@@ -12,6 +12,7 @@ twice the largest wavenumber of the problem.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,9 +44,18 @@ class Quadrature:
         return h @ (self.weight[:, None] * np.cos(np.outer(self.xi, x)))
 
 
+@functools.lru_cache(maxsize=8)
+def _gauss_legendre(points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (computed once per order)."""
+    g, w = np.polynomial.legendre.leggauss(points)
+    g.setflags(write=False)
+    w.setflags(write=False)
+    return g, w
+
+
 def panel_quadrature(edges: np.ndarray, points: int = PANEL_POINTS) -> Quadrature:
     """Composite Gauss-Legendre rule over panels ``edges`` (increasing) [rad/m]."""
-    g, w = np.polynomial.legendre.leggauss(points)
+    g, w = _gauss_legendre(int(points))
     lo, hi = edges[:-1, None], edges[1:, None]
     xi = (0.5 * (hi - lo) * g + 0.5 * (hi + lo)).ravel()
     weight = (0.5 * (hi - lo) * w).ravel() / np.pi
