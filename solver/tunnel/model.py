@@ -21,7 +21,12 @@ import numpy as np
 
 from solver.ground.media import ComplexMedium
 from solver.tunnel.pip import Lining, PipeInPipe, vertical_at
-from solver.tunnel.wavenumber import Quadrature, panel_quadrature, tunnel_quadrature
+from solver.tunnel.wavenumber import (
+    Quadrature,
+    panel_quadrature,
+    real_matmul,
+    tunnel_quadrature,
+)
 
 #: a receiver closer to the ground surface than this [m] is on it (the surface kernel)
 SURFACE_TOLERANCE = 1e-9
@@ -243,7 +248,7 @@ class TunnelModel:
         spec = hc.surface_spectrum(
             self.layers, self.soil, omega, xk, kr.xi, inc, None if exact else nodes, exact
         )
-        out[keep] = spec @ (kr.weight[:, None] * np.cos(np.outer(kr.xi, y)))
+        out[keep] = real_matmul(spec, kr.weight[:, None] * np.cos(np.outer(kr.xi, y)))
         return out
 
     def point_kernel(
@@ -376,5 +381,5 @@ class TunnelModel:
         spec = hc.depth_spectrum(
             self.layers, self.soil, omega, xk, kr.xi, inc, z, None if exact else nodes, exact
         )
-        out[keep] += spec @ (kr.weight[:, None] * np.cos(np.outer(kr.xi, y)))
+        out[keep] += real_matmul(spec, kr.weight[:, None] * np.cos(np.outer(kr.xi, y)))
         return out

@@ -34,6 +34,7 @@ from solver.result import Series
 from solver.scenario import Receiver, Scenario
 from solver.tunnel.pip import vertical_at
 from solver.tunnel.track import TunnelTrack, _spline
+from solver.tunnel.wavenumber import real_matmul
 
 #: wavenumber step of the FFT grid: this fraction of the track rule's narrowest panel
 FFT_PANEL_FRACTION = 0.25
@@ -102,7 +103,7 @@ class TunnelReceiver:
             where, kind = np.array([float(self.receiver.y or 0.0)]), "surface"
         kern = self.track._kernel(f, kind, where, t)[:, 0]
         flat = np.abs(x).ravel()
-        return ((kern * rule.weight) @ np.cos(np.outer(rule.xi, flat))).reshape(x.shape)
+        return real_matmul(kern * rule.weight, np.cos(np.outer(rule.xi, flat))).reshape(x.shape)
 
     def fft_grid(self, f: float, step: float, span: float) -> tuple[float, int]:
         """(wavenumber step [rad/m], FFT length) for outputs ``step`` [m] apart up to

@@ -40,8 +40,17 @@ class Quadrature:
         """
         x = np.asarray(x, dtype=float)
         if x.ndim == 0:
-            return h @ self.weight
-        return h @ (self.weight[:, None] * np.cos(np.outer(self.xi, x)))
+            return real_matmul(h, self.weight)
+        return real_matmul(h, self.weight[:, None] * np.cos(np.outer(self.xi, x)))
+
+
+def real_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for complex ``a`` and real ``b`` as two real products (numpy's mixed
+    complex-by-real matmul takes a loop several times slower than BLAS; the same sums)."""
+    a = np.asarray(a)
+    if not np.iscomplexobj(a):
+        return a @ b
+    return (a.real @ b) + 1j * (a.imag @ b)
 
 
 @functools.lru_cache(maxsize=8)
