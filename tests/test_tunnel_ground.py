@@ -128,3 +128,23 @@ def test_compiled_incident_field_is_the_numpy_path():
     fast = incident_field(soil, w, xi, amp, LINING.outer_radius, 6.0, ky)
     plain = incident_field_plain(soil, w, xi, amp, LINING.outer_radius, 6.0, ky)
     assert np.abs(fast - plain).max() < 1e-12 * np.abs(plain).max()
+
+
+@pytest.mark.parametrize("n_layers", [0, 2])
+def test_compiled_stack_is_the_layered_matrices(n_layers):
+    """The compiled stack solution against the numpy assembly of
+    :mod:`solver.ground.layered`'s layer and half-space matrices (``plain``): within
+    1e-8 of the largest from 0.5 to 200 Hz (measured 1e-14 at 200 Hz, 2e-9 at 0.5 Hz,
+    where k up to 30 rad/m is 10^3 k_s and the matrices cancel)."""
+    from solver.tunnel.halfspace_correction import _stack_solution
+
+    soil = _soil(cs=140.0, cp=290.0, eta=0.2)
+    layers = [
+        _soil(cs=120.0, cp=400.0, rho=1750.0, eta=0.2, thickness=12.0),
+        _soil(cs=250.0, cp=900.0, rho=2150.0, eta=0.04, thickness=2.3),
+    ][:n_layers]
+    k = np.linspace(0.0, 30.0, 301)
+    for f in (0.5, 20.0, 200.0):
+        fast = _stack_solution(layers, soil, 2 * np.pi * f, k)
+        plain = _stack_solution(layers, soil, 2 * np.pi * f, k, plain=True)
+        assert np.abs(fast - plain).max() < 1e-8 * np.abs(plain).max()

@@ -38,6 +38,7 @@ from scipy.interpolate import CubicSpline
 from solver.ground import small_solve
 from solver.ground.layered import halfspace_stiffness, layer_stiffness, split_at_depth
 from solver.ground.media import ComplexMedium
+from solver.ground.small_solve import _solve_one
 from solver.tunnel.cavity import kve_orders, radial_wavenumbers
 from solver.tunnel.wavenumber import Quadrature, panel_quadrature
 
@@ -143,6 +144,100 @@ def _incident_grid(
             out[i, j, 0] = ix * phi + cx * chi
             out[i, j, 1] = iy * phi - g_b * psi + ix * iy * chi
             out[i, j, 2] = g_a * phi + iy * psi + ix * g_b * chi
+    return out
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _wave_face(s, ax, az, zeta, mu, lam, k):  # pragma: no cover - compiled
+    """(u_x, u_z, sigma_xz, sigma_zz) of one wave ``(A_x, A_z) e^{s zeta}`` at ``zeta``
+    (:func:`solver.ground.layered._field` for omega > 0, where the B terms vanish)."""
+    e = np.exp(s * zeta) if zeta != 0.0 else 1.0 + 0.0j
+    ux = ax * e
+    uz = az * e
+    sxz = mu * (s * ux - 1j * k * uz)
+    szz = lam * (-1j * k * ux + s * uz) + 2.0 * mu * s * uz
+    return ux, uz, sxz, szz
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _stiffness_from_waves(d, t, n):  # pragma: no cover - compiled
+    """``K = T D^-1`` for one (n, n) pair (``K^T = D^-T T^T``, partial pivoting)."""
+    dt = np.empty((n, n), dtype=np.complex128)
+    tt = np.empty((n, n), dtype=np.complex128)
+    for i in range(n):
+        for j in range(n):
+            dt[i, j] = d[j, i]
+            tt[i, j] = t[j, i]
+    _solve_one(dt, tt)
+    k = np.empty((n, n), dtype=np.complex128)
+    for i in range(n):
+        for j in range(n):
+            k[i, j] = tt[j, i]
+    return k
+
+
+@numba.njit(cache=True, nogil=True)
+def _stack_kernel(k_nodes, mu, lam, kp, ks, h):  # pragma: no cover - compiled
+    """:func:`_stack_solution` for omega > 0, compiled per wavenumber: the media
+    ``mu, lam, kp, ks`` (nm,) top first, the last the host half-space, ``h`` (nm - 1,)
+    the layers' thicknesses; the layer and half-space matrices of
+    :mod:`solver.ground.layered` (Kausel & Roesset 1981) built from the same waves."""
+    nk = k_nodes.shape[0]
+    nl = h.shape[0]
+    n = 2 * (nl + 1)
+    out = np.empty((nk, n, 2), dtype=np.complex128)
+    d = np.empty((4, 4), dtype=np.complex128)
+    t = np.empty((4, 4), dtype=np.complex128)
+    for q in range(nk):
+        k = k_nodes[q]
+        ik = 1j * k
+        big = np.zeros((n, n), dtype=np.complex128)
+        for m in range(nl + 1):
+            a = np.sqrt(k * k - kp[m] * kp[m])
+            b = np.sqrt(k * k - ks[m] * ks[m])
+            mu_m = mu[m]
+            lam_m = lam[m]
+            # columns: down P, down SV, up P, up SV (solver.ground.layered._columns)
+            for j in range(4):
+                sign = -1.0 if j < 2 else 1.0
+                if j % 2 == 0:
+                    sv, ax, az = sign * a, -ik, sign * a
+                else:
+                    sv, ax, az = sign * b, -sign * b, -ik + 0.0j
+                if m < nl:
+                    hm = h[m]
+                    up = j >= 2
+                    ux0, uz0, sxz0, szz0 = _wave_face(
+                        sv, ax, az, -hm if up else 0.0, mu_m, lam_m, k
+                    )
+                    uxh, uzh, sxzh, szzh = _wave_face(sv, ax, az, 0.0 if up else hm, mu_m, lam_m, k)
+                    d[0, j], d[1, j], d[2, j], d[3, j] = ux0, uz0, uxh, uzh
+                    t[0, j], t[1, j], t[2, j], t[3, j] = -sxz0, -szz0, sxzh, szzh
+                elif j < 2:
+                    ux0, uz0, sxz0, szz0 = _wave_face(sv, ax, az, 0.0, mu_m, lam_m, k)
+                    d[0, j], d[1, j] = ux0, uz0
+                    t[0, j], t[1, j] = -sxz0, -szz0
+            if m < nl:
+                kl = _stiffness_from_waves(d, t, 4)
+                for i in range(4):
+                    for j in range(4):
+                        big[2 * m + i, 2 * m + j] += kl[i, j]
+            else:
+                kh = _stiffness_from_waves(d[:2, :2].copy(), t[:2, :2].copy(), 2)
+                for i in range(2):
+                    for j in range(2):
+                        big[n - 2 + i, n - 2 + j] += kh[i, j]
+                rhs = np.zeros((n, 2), dtype=np.complex128)
+                # force per unit incident displacement (M K_H M + K_H), M = diag(1, -1)
+                for i in range(2):
+                    for j in range(2):
+                        mi = 1.0 if i == 0 else -1.0
+                        mj = 1.0 if j == 0 else -1.0
+                        rhs[n - 2 + i, j] = mi * kh[i, j] * mj + kh[i, j]
+        _solve_one(big, rhs)
+        for i in range(n):
+            out[q, i, 0] = rhs[i, 0]
+            out[q, i, 1] = rhs[i, 1]
     return out
 
 
@@ -255,13 +350,30 @@ def stack_response(
 
 
 def _stack_solution(
-    layers: list[ComplexMedium], host: ComplexMedium, omega: float, k: np.ndarray
+    layers: list[ComplexMedium],
+    host: ComplexMedium,
+    omega: float,
+    k: np.ndarray,
+    plain: bool = False,
 ) -> np.ndarray:
     """Displacements (u_x', u_z) of every interface of the stack, surface first, per
     incident up-going displacement at the top of ``host``: (nk, n, 2) in the convention
     of :mod:`solver.ground.layered` (``exp(-i k x)``, ``u_x' = -u_rho``), columns the
-    incident ``(u_x', u_z)`` (module docstring, step 2)."""
+    incident ``(u_x', u_z)`` (module docstring, step 2). Compiled per wavenumber
+    (:func:`_stack_kernel`) for omega > 0; ``plain`` (or omega 0): the numpy assembly
+    of :mod:`solver.ground.layered`'s matrices, the reference."""
     kk = np.maximum(np.asarray(k, dtype=float), 1e-9)
+    if omega > 0.0 and not plain:
+        media = [*layers, host]
+        kp, ks = zip(*(m.wavenumbers(omega) for m in media), strict=True)
+        return _stack_kernel(
+            np.ascontiguousarray(kk.ravel()),
+            np.array([m.shear_modulus for m in media], dtype=complex),
+            np.array([m.lame_lambda for m in media], dtype=complex),
+            np.array(kp, dtype=complex),
+            np.array(ks, dtype=complex),
+            np.array([float(m.thickness) for m in layers], dtype=float),
+        )
     k_h = halfspace_stiffness(host, omega, kk)
     mirror = np.array([1.0, -1.0])
     # force on the stack per unit incident displacement: (M K_H M + K_H)
