@@ -80,3 +80,20 @@ def test_light_tunnel_scenario_runs_end_to_end(light):
     # ring-mode truncation that does not hold 1 % is a warning in the result
     if s["tunnel.ring_mode_last5_change"] > s["tunnel.ring_mode_tolerance"]:
         assert any("ring modes" in w for w in result.warnings)
+
+
+def test_not_a_knot_spline_is_scipys():
+    """The tunnel's own not-a-knot spline against scipy's CubicSpline (the same
+    interpolant, de Boor 1978 ch. IV): within 1e-13 of the largest, complex values with
+    two columns and one, inside and outside the nodes (measured 4e-16..1.4e-15)."""
+    from scipy.interpolate import CubicSpline
+
+    from solver.tunnel.track import not_a_knot_spline
+
+    rng = np.random.default_rng(1)
+    x = np.sort(rng.uniform(0.0, 10.0, 60))
+    y = np.exp(1j * x)[:, None] * np.array([1.0, 2.0 + 1j]) + 0.01 * rng.normal(size=(60, 2))
+    xq = np.linspace(-0.5, 10.5, 777)
+    for v in (y, y[:, 0]):
+        ref = CubicSpline(x, v, axis=0)(xq)
+        assert np.abs(not_a_knot_spline(x, v, xq) - ref).max() < 1e-13 * np.abs(ref).max()

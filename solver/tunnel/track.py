@@ -23,7 +23,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.linalg import solve_banded
 
 from solver.damping import modulus_factor
 from solver.scenario import Track
@@ -34,9 +34,42 @@ from solver.tunnel.model import TunnelModel
 from solver.tunnel.wavenumber import Quadrature, panel_quadrature
 
 
+def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """The not-a-knot cubic spline through ``(x, y)`` evaluated at ``xq`` (the end
+    polynomials continued outside): ``scipy.interpolate.CubicSpline(x, y, axis=0)(xq)``
+    built directly (slopes from the same banded system, de Boor 1978, A Practical Guide
+    to Splines, ch. IV; Hermite cubics per interval), without its per-call overhead.
+    ``x`` (n,) increasing, n >= 4; ``y`` (n, ...) real or complex."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y)
+    dx = np.diff(x)
+    shape = (-1,) + (1,) * (y.ndim - 1)
+    slope = np.diff(y, axis=0) / dx.reshape(shape)
+    n = x.size
+    band = np.zeros((3, n))
+    band[1, 1:-1] = 2.0 * (dx[:-1] + dx[1:])
+    band[0, 2:] = dx[:-1]
+    band[-1, :-2] = dx[1:]
+    b = np.empty(y.shape, dtype=np.result_type(y, float))
+    b[1:-1] = 3.0 * (dx[1:].reshape(shape) * slope[:-1] + dx[:-1].reshape(shape) * slope[1:])
+    d0, d1 = x[2] - x[0], x[-1] - x[-3]
+    band[1, 0], band[0, 1] = dx[1], d0
+    b[0] = ((dx[0] + 2.0 * d0) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d0
+    band[1, -1], band[-1, -2] = dx[-2], d1
+    b[-1] = (dx[-1] ** 2 * slope[-2] + (2.0 * d1 + dx[-1]) * dx[-2] * slope[-1]) / d1
+    sl = solve_banded((1, 1), band, b, overwrite_ab=True, overwrite_b=True, check_finite=False)
+    i = np.clip(np.searchsorted(x, xq, side="right") - 1, 0, n - 2)
+    t = (xq - x[i]).reshape(shape)
+    h = dx[i].reshape(shape)
+    s0, s1, m = sl[i], sl[i + 1], slope[i]
+    c0 = (s0 + s1 - 2.0 * m) / (h * h)
+    c1 = (3.0 * m - 2.0 * s0 - s1) / h
+    return ((c0 * t + c1) * t + s0) * t + y[i]
+
+
 def _spline(rule: Quadrature, values: np.ndarray, xi: np.ndarray) -> np.ndarray:
     """Complex cubic spline of ``values`` (nxi, ...) over ``rule.xi`` at ``xi``; 0 beyond."""
-    out = CubicSpline(rule.xi, np.asarray(values, dtype=complex), axis=0)(xi)
+    out = not_a_knot_spline(rule.xi, np.asarray(values, dtype=complex), xi)
     out[xi > rule.xi[-1]] = 0.0
     return out
 
