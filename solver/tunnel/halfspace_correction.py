@@ -76,17 +76,38 @@ def _plane_wave_sums(amp, u_minus, u_plus, inv_ratio):  # pragma: no cover - com
     return sm, sp
 
 
+#: below this modulus the scaled coefficients ``a_n kve_0 / kve_n`` of a wavenumber are
+#: summed in product form instead of by Horner's rule (no underflow of small coefficients)
+HORNER_FLOOR = 1e-280
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _series_pair(c, nn, um, up):  # pragma: no cover - compiled
+    """``sum_n c_n um^n`` and ``sum_n c_n up^n`` by Horner's rule (``c`` (nn,))."""
+    sm = c[nn - 1]
+    sp = c[nn - 1]
+    for n in range(nn - 2, -1, -1):
+        sm = sm * um + c[n]
+        sp = sp * up + c[n]
+    return sm, sp
+
+
 @numba.njit(cache=True, nogil=True)
 def _incident_grid(
     xi, ky, alpha, beta, ratio_p, ratio_s, amp, kve0_p, kve0_s, r_o, z_h, k_s2
 ):  # pragma: no cover - compiled
     """The incident field (nxi, nky, 3) of :func:`incident_field`, fused per grid point:
-    the plane-wave factors, the ring-mode sums (:func:`_plane_wave_sums`, with local
-    accumulators) and the displacement of the potentials, without grid-sized
-    temporaries."""
+    the plane-wave factors, the ring-mode sums and the displacement of the potentials,
+    without grid-sized temporaries. The sums ``sum_n a_n u^n / kve_n`` (times kve_0) are
+    polynomials in ``u`` with coefficients ``a_n prod_{m <= n} kve_{m-1} / kve_m``, summed
+    by Horner's rule; a wavenumber whose coefficients fall below HORNER_FLOOR is summed
+    in the product form of :func:`_plane_wave_sums` (bounded partial products)."""
     nxi, nn = ratio_p.shape
     nky = ky.shape[0]
     out = np.empty((nxi, nky, 3), dtype=np.complex128)
+    cp = np.empty(nn, dtype=np.complex128)
+    c1 = np.empty(nn, dtype=np.complex128)
+    c2 = np.empty(nn, dtype=np.complex128)
     for i in range(nxi):
         a = alpha[i]
         b = beta[i]
@@ -95,48 +116,63 @@ def _incident_grid(
         x = xi[i]
         ix = 1j * x
         cx = k_s2 - x * x
+        # scaled coefficients for Horner's rule, and whether they are all representable
+        horner = True
+        rp = 1.0 + 0.0j
+        rs = 1.0 + 0.0j
+        for n in range(nn):
+            if n > 0:
+                rp = rp * ratio_p[i, n]
+                rs = rs * ratio_s[i, n]
+            if not (abs(rp) > HORNER_FLOOR and abs(rs) > HORNER_FLOOR):
+                horner = False
+            if not (np.isfinite(rp.real) and np.isfinite(rs.real)):
+                horner = False
+            cp[n] = amp[i, n, 0] * rp
+            c1[n] = amp[i, n, 1] * rs
+            c2[n] = amp[i, n, 2] * rs
         for j in range(nky):
             y = ky[j]
             g_a = np.sqrt(y * y + a * a)
             g_b = np.sqrt(y * y + b * b)
-            # P: phi
-            um = (y - g_a) * inv_a
-            up = -(y + g_a) * inv_a
-            pm = 1.0 + 0.0j
-            pp = 1.0 + 0.0j
-            a0 = amp[i, 0, 0]
-            sm0 = a0
-            sp0 = a0
-            for n in range(1, nn):
-                r = ratio_p[i, n]
-                pm = pm * (um * r)
-                pp = pp * (up * r)
-                c = amp[i, n, 0]
-                sm0 += c * pm
-                sp0 += c * pp
+            um_a = (y - g_a) * inv_a
+            up_a = -(y + g_a) * inv_a
+            um_b = (y - g_b) * inv_b
+            up_b = -(y + g_b) * inv_b
+            if horner:
+                sm0, sp0 = _series_pair(cp, nn, um_a, up_a)
+                sm1, sp1 = _series_pair(c1, nn, um_b, up_b)
+                sm2, sp2 = _series_pair(c2, nn, um_b, up_b)
+            else:
+                pm = 1.0 + 0.0j
+                pp = 1.0 + 0.0j
+                sm0 = amp[i, 0, 0]
+                sp0 = sm0
+                for n in range(1, nn):
+                    r = ratio_p[i, n]
+                    pm = pm * (um_a * r)
+                    pp = pp * (up_a * r)
+                    c = amp[i, n, 0]
+                    sm0 += c * pm
+                    sp0 += c * pp
+                pm = 1.0 + 0.0j
+                pp = 1.0 + 0.0j
+                sm1 = amp[i, 0, 1]
+                sp1 = sm1
+                sm2 = amp[i, 0, 2]
+                sp2 = sm2
+                for n in range(1, nn):
+                    r = ratio_s[i, n]
+                    pm = pm * (um_b * r)
+                    pp = pp * (up_b * r)
+                    d1 = amp[i, n, 1]
+                    d2 = amp[i, n, 2]
+                    sm1 += d1 * pm
+                    sp1 += d1 * pp
+                    sm2 += d2 * pm
+                    sp2 += d2 * pp
             sc = np.pi / g_a * np.exp(a * r_o + g_a * z_h) / kve0_p[i]
             phi = sc * 0.5 * (sm0 + sp0)
-            # S: psi (sin), chi (cos)
-            um = (y - g_b) * inv_b
-            up = -(y + g_b) * inv_b
-            pm = 1.0 + 0.0j
-            pp = 1.0 + 0.0j
-            a1 = amp[i, 0, 1]
-            a2 = amp[i, 0, 2]
-            sm1 = a1
-            sp1 = a1
-            sm2 = a2
-            sp2 = a2
-            for n in range(1, nn):
-                r = ratio_s[i, n]
-                pm = pm * (um * r)
-                pp = pp * (up * r)
-                c1 = amp[i, n, 1]
-                c2 = amp[i, n, 2]
-                sm1 += c1 * pm
-                sp1 += c1 * pp
-                sm2 += c2 * pm
-                sp2 += c2 * pp
             sc = np.pi / g_b * np.exp(b * r_o + g_b * z_h) / kve0_s[i]
             psi = sc * (sm1 - sp1) * (-0.5j)
             chi = sc * 0.5 * (sm2 + sp2)
