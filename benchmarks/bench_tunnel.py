@@ -31,6 +31,7 @@ import dataclasses
 import json
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -138,16 +139,18 @@ def main(quick: bool) -> None:
         rule = track.tunnel.quadrature(fr)
         w = 2 * np.pi * fr
         a = time.process_time()
-        fast = pip.invert_modes(w, rule.xi, 30)
+        fast = pip.invert_modes_and_amplitudes(w, rule.xi, 30)[0]
         b = time.process_time()
         ref = _reference_modes(pip, w, rule.xi, 30)
         c = time.process_time()
         fast_t, ref_t = fast_t + b - a, ref_t + c - b
         diff = max(diff, float(np.abs(fast - ref).max() / np.abs(ref).max()))
     print(
-        f"PiP core at {probe.size} frequencies: fast {fast_t:.3f} s, plain reference "
-        f"{ref_t:.3f} s (x{ref_t / fast_t:.1f}), largest difference {diff:.1e}"
+        f"PiP core at {probe.size} frequencies: fast (compiled modes and potentials) "
+        f"{fast_t:.3f} s, plain reference {ref_t:.3f} s (x{ref_t / fast_t:.1f}), largest "
+        f"difference {diff:.1e}"
     )
+    _compiled_parts(track.tunnel)
 
     model = track.tunnel
     y = np.array([0.0, 20.0])
@@ -182,6 +185,50 @@ def main(quick: bool) -> None:
         print(f"  {count:4d} frequencies: {t:6.2f} s ({t / count * 1e3:6.1f} ms/frequency)")
 
     _checks(scenario)
+
+
+def _compiled_parts(model) -> None:
+    """The surface kernel's compiled parts against their numpy references: the incident
+    field (:func:`~solver.tunnel.halfspace_correction.incident_field_plain`) and the
+    stack solution (``plain=True``), CPU and largest difference."""
+    from solver.tunnel import halfspace_correction as hc
+
+    below = model.axis_depth - model.host_depth
+    t = {"inc": [0.0, 0.0], "stack": [0.0, 0.0]}
+    diff = {"inc": 0.0, "stack": 0.0}
+    for fr in (5.0, 50.0, 150.0):
+        rule, _ = model.block(fr)
+        w = 2 * np.pi * fr
+        amp = model.soil_amplitudes(fr)
+        ky = np.linspace(0.0, 3.0, 300)
+        k = np.linspace(0.0, 20.0, 1500)
+        r_o = model.lining.outer_radius
+        inc_args = (model.soil, w, rule.xi, amp, r_o, below, ky)
+        runs = {
+            "inc": (
+                partial(hc.incident_field, *inc_args),
+                partial(hc.incident_field_plain, *inc_args),
+            ),
+            "stack": (
+                partial(hc._stack_solution, model.layers, model.soil, w, k),
+                partial(hc._stack_solution, model.layers, model.soil, w, k, plain=True),
+            ),
+        }
+        for key, (fast, plain) in runs.items():
+            a = time.process_time()
+            x = fast()
+            b = time.process_time()
+            y = plain()
+            c = time.process_time()
+            t[key][0] += b - a
+            t[key][1] += c - b
+            diff[key] = max(diff[key], float(np.abs(x - y).max() / np.abs(y).max()))
+    for key, name in (("inc", "incident field"), ("stack", "stack solution")):
+        print(
+            f"{name} at 3 frequencies: compiled {t[key][0]:.3f} s, numpy reference "
+            f"{t[key][1]:.3f} s (x{t[key][1] / t[key][0]:.1f}), largest difference "
+            f"{diff[key]:.1e}"
+        )
 
 
 def _checks(scenario) -> None:
