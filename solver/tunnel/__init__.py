@@ -6,7 +6,8 @@
 - :mod:`~solver.tunnel.wavenumber`: the axial wavenumber rule and inverse transform;
 - :mod:`~solver.tunnel.model`: the tunnel's invert and wall kernels per frequency;
 - :mod:`~solver.tunnel.halfspace_correction`: the PiP field through the free surface and
-  the layers above the tunnel (ground-surface receivers);
+  the layers above the tunnel (ground-surface receivers, and soil receivers at depth with
+  the PiP field at the point, :meth:`~solver.tunnel.model.TunnelModel.point_kernel`);
 - :mod:`~solver.tunnel.track`: the slab_beam track on the invert (the chain's track model);
 - :mod:`~solver.tunnel.build`, :mod:`~solver.tunnel.series`: scenario in, series out;
 - :mod:`~solver.tunnel.convergence`: the ring-mode count checked against one refinement

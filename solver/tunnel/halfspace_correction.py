@@ -23,6 +23,11 @@ itself rather than with the interface forces:
 3. The cavity's re-scattering of the reflected field is neglected (the approximation
    of Hussein et al. 2014); it vanishes as the tunnel gets deeper, which the tests
    check.
+4. At depth (receivers with ``z`` > 0): in the layers, the stack's field at an interface
+   put at that depth (:func:`layer_response`); in the tunnel's medium, the scattered
+   (down-going) part at its top, ``u - u_i`` (:func:`scattered_at_top`), carried down by
+   the half-space's own waves (:func:`downgoing_vertical`), to which the PiP field at
+   the point itself is added (:meth:`solver.tunnel.model.TunnelModel.point_kernel`).
 
 Wavenumbers: x along the tunnel (``xi``), y across (``k_y``), fields
 ``exp(i w t + i xi x + i k_y y)``; P-SV in the radial direction of ``(xi, k_y)`` and SH

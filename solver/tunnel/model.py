@@ -4,7 +4,8 @@
 wavenumber rule per frequency (:mod:`solver.tunnel.wavenumber`) and caches the ring-mode
 amplitudes of the wall, from which it builds the invert flexibility ``H_inv(xi)`` (the
 kernel of ``tunnel.invert_receptance`` and of the track coupling), the wall kernels at
-any angle and, through :mod:`solver.tunnel.halfspace_correction`, the ground surface.
+any angle and, through :mod:`solver.tunnel.halfspace_correction`, the ground surface and
+any point of the soil outside the lining (:meth:`TunnelModel.point_kernel`).
 
 Ring modes: ``n_modes`` are computed (default :data:`RING_MODES`); since every mode is
 solved on its own, the partial sums show where the sum converged, and
