@@ -294,3 +294,20 @@ def test_metro_depth_receivers_validate():
         d = copy.deepcopy(doc)
         d["receivers"][1]["z"] = depth
         assert validate(d).to_si()["receivers"][1]["z"] == float(depth.split()[0])
+
+
+@pytest.mark.parametrize("f", [15.0, 60.0])
+def test_adaptive_depth_rules_agree_with_the_plain_reference(f):
+    """The fast depth kernels (evanescent wavenumbers skipped by the decay over the
+    waves' shortest path, fine k_y panels and stack nodes only over the propagating
+    waves) against the plain reference (every PiP node, uniformly fine rules): within
+    1e-3 in the layer, beside the tunnel and below it, under a soft layer (the metro
+    study's layering, shortened; measured 1e-8..2.5e-5)."""
+    soil = _soil(cs=140.0, cp=290.0, eta=0.1)
+    top = _soil(cs=120.0, cp=400.0, rho=1750.0, eta=0.2, thickness=6.0)
+    model = TunnelModel(LINING, soil, n_modes=10, axis_depth=12.0, layers=(top,))
+    pts = np.array([[0.0, 3.0], [10.0, 12.0], [0.0, 17.0]])
+    rule = model.quadrature(f)
+    fast = rule.inverse(model.point_kernel(f, pts).T)
+    plain = rule.inverse(model.point_kernel(f, pts, adaptive=False).T)
+    assert np.abs(fast / plain - 1).max() < 1e-3

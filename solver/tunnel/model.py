@@ -348,10 +348,11 @@ class TunnelModel:
                 theta = float(np.arctan2(yj, zz))
                 at = self.pip.soil_modes_at(omega, xi, amp_all, max(r, r_o))
                 out[:, j] = vertical_at(at, np.array([theta]))[:, 0]
-            # the reflected field travels at least from the tunnel to the top of its
-            # medium: no layer is counted in its decay (conservative)
+            # the reflected field travels from the tunnel up to the top of its medium and
+            # back down to the receiver, through no layer at least (its decay counts
+            # that path in the host only)
             path_layers: list[ComplexMedium] = []
-            distance = below
+            distance = below + (z - self.host_depth)
         else:
             # waves reach a point in the layers through the layers below it only
             path_layers, top = [], 0.0
@@ -364,7 +365,8 @@ class TunnelModel:
         k_cut = None
         keep = np.ones(xi.size, dtype=bool)
         if adaptive:
-            k_cut = hc.evanescent_cutoff(path_layers, self.soil, omega, below - r_o)
+            gap = distance - sum(float(m.thickness) for m in path_layers) - r_o
+            k_cut = hc.evanescent_cutoff(path_layers, self.soil, omega, gap)
             keep = xi <= k_cut
             if not keep.any():
                 return out
