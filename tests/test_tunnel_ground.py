@@ -13,7 +13,11 @@ import numpy as np
 import pytest
 
 from solver.ground.media import ComplexMedium
-from solver.tunnel.halfspace_correction import incident_field, stack_response
+from solver.tunnel.halfspace_correction import (
+    incident_field,
+    incident_field_plain,
+    stack_response,
+)
 from solver.tunnel.model import TunnelModel
 from solver.tunnel.pip import Lining, PipeInPipe, horizontal_at, vertical_at
 from solver.tunnel.wavenumber import panel_quadrature
@@ -110,3 +114,37 @@ def test_adaptive_surface_rules_agree_with_the_plain_reference(f):
     fast = rule.inverse(model.surface_kernel(f, y).T)
     plain = rule.inverse(model.surface_kernel(f, y, adaptive=False).T)
     assert np.abs(fast / plain - 1).max() < 1e-3
+
+
+def test_compiled_incident_field_is_the_numpy_path():
+    """The fused incident-field kernel against its numpy reference
+    (:func:`incident_field_plain`, the same formulas): within 1e-12 of the largest."""
+    soil = _soil()
+    pip = PipeInPipe(LINING, soil)
+    w = 2 * np.pi * 30.0
+    xi = np.array([0.0, 0.05, 0.3, 0.8, 3.0])
+    amp = pip.soil_amplitudes(w, xi, pip.invert_modes(w, xi, 30))
+    ky = np.linspace(0.0, 6.0, 301)
+    fast = incident_field(soil, w, xi, amp, LINING.outer_radius, 6.0, ky)
+    plain = incident_field_plain(soil, w, xi, amp, LINING.outer_radius, 6.0, ky)
+    assert np.abs(fast - plain).max() < 1e-12 * np.abs(plain).max()
+
+
+@pytest.mark.parametrize("n_layers", [0, 2])
+def test_compiled_stack_is_the_layered_matrices(n_layers):
+    """The compiled stack solution against the numpy assembly of
+    :mod:`solver.ground.layered`'s layer and half-space matrices (``plain``): within
+    1e-8 of the largest from 0.5 to 200 Hz (measured 1e-14 at 200 Hz, 2e-9 at 0.5 Hz,
+    where k up to 30 rad/m is 10^3 k_s and the matrices cancel)."""
+    from solver.tunnel.halfspace_correction import _stack_solution
+
+    soil = _soil(cs=140.0, cp=290.0, eta=0.2)
+    layers = [
+        _soil(cs=120.0, cp=400.0, rho=1750.0, eta=0.2, thickness=12.0),
+        _soil(cs=250.0, cp=900.0, rho=2150.0, eta=0.04, thickness=2.3),
+    ][:n_layers]
+    k = np.linspace(0.0, 30.0, 301)
+    for f in (0.5, 20.0, 200.0):
+        fast = _stack_solution(layers, soil, 2 * np.pi * f, k)
+        plain = _stack_solution(layers, soil, 2 * np.pi * f, k, plain=True)
+        assert np.abs(fast - plain).max() < 1e-8 * np.abs(plain).max()
