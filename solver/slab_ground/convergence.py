@@ -141,8 +141,12 @@ def outputs(
 
     ``exact`` solves at ``frequency`` only (the refined level); otherwise the model's own
     internal grid is used (exact at its nodes, which the check frequencies are when the
-    scenario's grid is the internal grid), the work the result's series reuse.
+    scenario's grid is the internal grid), the work the result's series reuse. The exact
+    outputs come from one modal solve at ``frequency`` (``SlabOnGround.solve_exact``),
+    which the internal grid of the model adopted then reuses.
     """
+    if exact and hasattr(model, "solve_exact"):
+        model.solve_exact(frequency)
     out = {
         "slab.point_receptance": model.rail_line_point_receptance(frequency, x0, exact=exact),
         "slab.receptance": model.slab_receptance(frequency, [x0], [x0], exact=exact)[:, 0, 0],

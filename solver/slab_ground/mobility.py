@@ -101,17 +101,20 @@ class RadialQuadrature:
         half_width = 0.5 * eta * kernel.shear_wavenumber_min(frequency)  # ~ Im k_R
         near = 1.5 * kernel.shear_wavenumber_max(frequency)
         step = POLE_SPAN * half_width
-        rows = []
-        for p in panels:
-            if lo[p] >= near:
-                rows.append((p, lo[p], hi[p]))
-                continue
-            top = min(hi[p], near)
-            cuts = np.linspace(lo[p], top, int(np.ceil((top - lo[p]) / step)) + 1)
-            rows.extend((p, a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True))
-            if top < hi[p]:
-                rows.append((p, top, hi[p]))
-        return np.array(rows, dtype=float)
+        # below `near`: n equal pieces up to top = min(hi, near) (np.linspace's points,
+        # lo + j (top - lo) / n), then the rest of the panel (top, hi) if any
+        below = lo < near
+        top = np.where(below, np.minimum(hi, near), hi)
+        pieces = np.where(below, np.ceil((top - lo) / step), 1.0).astype(int)
+        count = pieces + (below & (top < hi))
+        panel = np.repeat(panels, count)
+        j = np.arange(panel.size) - np.repeat(np.cumsum(count) - count, count)
+        n, width = pieces[panel], (top - lo)[panel] / pieces[panel]
+        start, end = lo[panel] + j * width, lo[panel] + (j + 1) * width
+        end = np.where(j == n - 1, top[panel], end)
+        rest = j == n  # the part of the panel above `near`
+        start, end = np.where(rest, top[panel], start), np.where(rest, hi[panel], end)
+        return np.stack([panel, start, end], axis=1).astype(float)
 
     def weights(
         self, kernel: GroundKernel, frequency: np.ndarray, depth: float = 0.0
@@ -157,33 +160,69 @@ def _panel_batches(quadrature: RadialQuadrature):
         yield np.arange(p * order, (p + 1) * order), float(quadrature.edges[p + 1])
 
 
+def panel_overlaps(modes: PlateModes, quadrature: RadialQuadrature, angular_factor: float = 1.0):
+    """Yield ``(nodes, packed)`` per radial panel: the panel's node indices and, per parity
+    class, the angular overlaps ``A_ij(k_l)`` [m^4] of its nodes, (G, nc (nc + 1) / 2) in
+    the order of ``np.triu_indices(nc)`` (``None`` for an empty class).
+
+    ``A_ij(k) = int_0^2pi Phi^_i Phi^_j dtheta`` on the panel's own angular grid: the
+    midpoint rule on a quarter circle (= the trapezoidal rule on the full circle, the
+    transforms' parities), ``angular_points(k_top, diagonal)`` points."""
+    diagonal = float(np.hypot(modes.length, modes.width))
+    n_all = np.arange(int(modes.n.max()) + 1)
+    m_all = np.arange(int(modes.m.max()) + 1)
+    packs = [np.triu_indices(c.size) for c in modes.classes]
+    for nodes, k_top in _panel_batches(quadrature):
+        nq = angular_points(k_top, diagonal, angular_factor)
+        theta = (np.arange(nq) + 0.5) * (0.5 * np.pi / nq)
+        weight = 2.0 * np.pi / nq  # midpoint on a quarter = trapezoid on the full circle
+        k = quadrature.k[nodes][:, None]
+        xt = np.swapaxes(mode_transform_1d(n_all, modes.length, k * np.cos(theta)), 0, 1)
+        yt = np.swapaxes(mode_transform_1d(m_all, modes.width, k * np.sin(theta)), 0, 1)
+        packed: list[np.ndarray | None] = []
+        for c, idx in enumerate(modes.classes):
+            if idx.size == 0:
+                packed.append(None)
+                continue
+            p = xt[:, modes.n[idx]] * yt[:, modes.m[idx]]  # (G, nc, nq)
+            a = weight * (p @ np.swapaxes(p, 1, 2))
+            packed.append(a[:, packs[c][0], packs[c][1]])
+        yield nodes, packed
+
+
 def overlap_matrices(
     modes: PlateModes, quadrature: RadialQuadrature, angular_factor: float = 1.0
 ) -> list[np.ndarray]:
     """Angular overlaps ``A_ij(k_l)`` [m^4] per parity class, packed upper triangles.
 
     Returns a list over the classes of (nnodes, nc (nc + 1) / 2) arrays in the order of
-    ``np.triu_indices(nc)``. The nodes of a panel share the panel's angular grid.
+    ``np.triu_indices(nc)`` (:func:`panel_overlaps`). The nodes of a panel share the
+    panel's angular grid.
     """
-    diagonal = float(np.hypot(modes.length, modes.width))
-    n_all = np.arange(int(modes.n.max()) + 1)
-    m_all = np.arange(int(modes.m.max()) + 1)
-    packs = [np.triu_indices(c.size) for c in modes.classes]
-    out = [np.empty((quadrature.k.size, iu[0].size)) for iu in packs]
-    for nodes, k_top in _panel_batches(quadrature):
-        nq = angular_points(k_top, diagonal, angular_factor)
-        theta = (np.arange(nq) + 0.5) * (0.5 * np.pi / nq)
-        weight = 2.0 * np.pi / nq  # midpoint on a quarter = trapezoid on the full circle
-        k = quadrature.k[nodes][:, None]
-        xt = mode_transform_1d(n_all, modes.length, k * np.cos(theta))  # (nx, G, nq)
-        yt = mode_transform_1d(m_all, modes.width, k * np.sin(theta))
-        for c, idx in enumerate(modes.classes):
-            if idx.size == 0:
-                continue
-            p = np.moveaxis(xt[modes.n[idx]] * yt[modes.m[idx]], 0, 1)  # (G, nc, nq)
-            a = weight * (p @ np.swapaxes(p, 1, 2))  # P P^T: BLAS syrk, half the work
-            out[c][nodes] = a[:, packs[c][0], packs[c][1]]
+    out = [np.empty((quadrature.k.size, c.size * (c.size + 1) // 2)) for c in modes.classes]
+    for nodes, packed in panel_overlaps(modes, quadrature, angular_factor):
+        for c, a in enumerate(packed):
+            if a is not None:
+                out[c][nodes] = a
     return out
+
+
+def _unpack(packed: np.ndarray, nc: int) -> np.ndarray:
+    """Symmetric (nf, nc, nc) from packed upper triangles (nf, nc (nc + 1) / 2)."""
+    iu = np.triu_indices(nc)
+    g = np.empty((packed.shape[0], nc, nc), dtype=packed.dtype)
+    g[:, iu[0], iu[1]] = packed
+    g[:, iu[1], iu[0]] = packed
+    return g
+
+
+def _weighted(weights: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``sum_l c_l A_l`` (nf, npacked) complex for complex ``weights`` (nf, nl) and real
+    packed overlaps ``a`` (nl, npacked): one real product of the stacked real and
+    imaginary parts."""
+    nf = weights.shape[0]
+    both = np.concatenate([weights.real, weights.imag], axis=0) @ a  # (2 nf, npacked)
+    return both[:nf] + 1j * both[nf:]
 
 
 def mobility_matrices(
@@ -197,15 +236,30 @@ def mobility_matrices(
     out = []
     for a in overlaps:
         nc = int(round((np.sqrt(8 * a.shape[1] + 1) - 1) / 2))
-        iu = np.triu_indices(nc)
         g = np.empty((nf, nc, nc), dtype=complex)
         for start in range(0, nf, chunk):
-            w = weights[start : start + chunk]
-            packed = (w.real @ a) + 1j * (w.imag @ a)
-            g[start : start + chunk][:, iu[0], iu[1]] = packed
-            g[start : start + chunk][:, iu[1], iu[0]] = packed
+            g[start : start + chunk] = _unpack(_weighted(weights[start : start + chunk], a), nc)
         out.append(g)
     return out
+
+
+def mobility_by_panel(
+    modes: PlateModes,
+    quadrature: RadialQuadrature,
+    weights: np.ndarray,
+    angular_factor: float = 1.0,
+) -> list[np.ndarray]:
+    """:func:`mobility_matrices` without keeping the overlaps: ``Gamma(f)`` (nf, nc, nc)
+    [m^5/N] per class summed panel by panel as :func:`panel_overlaps` yields them, for
+    ``weights`` (nf, nnodes) of a few frequencies (memory O(nf nc^2) instead of
+    O(nnodes nc^2); the same sum, so the same values to round-off)."""
+    nf = weights.shape[0]
+    sums = [np.zeros((nf, c.size * (c.size + 1) // 2), dtype=complex) for c in modes.classes]
+    for nodes, packed in panel_overlaps(modes, quadrature, angular_factor):
+        for c, a in enumerate(packed):
+            if a is not None:
+                sums[c] += _weighted(weights[:, nodes], a)
+    return [_unpack(g, c.size) for g, c in zip(sums, modes.classes, strict=True)]
 
 
 def receiver_transforms(
@@ -236,6 +290,7 @@ def receiver_transforms(
         yt = np.swapaxes(np.moveaxis(mode_transform_1d(m_all, modes.width, ky), 0, 1), 1, 2)
         for p, (x, y) in enumerate(points):
             e = np.exp(-1j * (kx * x + ky * y)) * (2.0 * np.pi / nt)
-            sep = (xt * e[:, None, :]) @ yt  # (G, nx, ny)
+            # (G, nx, ny): the real and imaginary parts as two real products
+            sep = (xt * e.real[:, None, :]) @ yt + 1j * ((xt * e.imag[:, None, :]) @ yt)
             out[p, nodes] = phase * sep[:, modes.n, modes.m]
     return out

@@ -77,6 +77,8 @@ class SlabOnGround:
             grid = np.union1d(grid[grid < np.min(internal_grid)], internal_grid)
         self._internal_frequency = np.unique(np.concatenate([[0.0], grid]))
         self._internal_state: tuple | None = None
+        #: (frequency, H, q, s, line loads) of the latest :meth:`solve_exact` grid
+        self._exact_state: tuple | None = None
         #: convergence check (``solver.slab_ground.convergence``) and limits met
         self.convergence: dict[str, Any] = {}
         self.warnings: list[str] = []
@@ -169,12 +171,48 @@ class SlabOnGround:
 
     def _internal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """H, q, s and the line loads on the internal grid (q, s and the loads for a unit
-        rail force at the reference)."""
+        rail force at the reference); the frequencies the latest :meth:`solve_exact` grid
+        shares with it (the convergence check's, all nodes of the internal grid when it is
+        the scenario's own) are taken from there, not solved again."""
         if self._internal_state is None:
-            h, q, s, load = self._line_pass(self._internal_frequency, self.reference_position)
-            self.base.remember_line(self._internal_frequency, h)
-            self._internal_state = (h, q, s, load)
+            f = self._internal_frequency
+            known = self._exact_state
+            shared = np.zeros(f.size, dtype=bool) if known is None else np.isin(f, known[0])
+            kept = () if known is None else known[1:]
+            solved = None
+            if not np.all(shared):
+                solved = self._line_pass(f[~shared], self.reference_position)
+            parts = [np.empty((f.size, *a.shape[1:]), dtype=complex) for a in solved or kept]
+            for full, part in zip(parts, solved or (), strict=False):
+                full[~shared] = part
+            if known is not None and np.any(shared):
+                rows = np.searchsorted(known[0], f[shared])
+                for full, part in zip(parts, kept, strict=True):
+                    full[shared] = part[rows]
+            self.base.remember_line(f, parts[0])
+            self._internal_state = tuple(parts)
         return self._internal_state
+
+    def solve_exact(self, frequency: np.ndarray) -> None:
+        """Solve the modal system once at ``frequency`` [Hz] for ``H`` and for a unit rail
+        force at the reference position (its q, s and line loads: :meth:`_line_pass`), and
+        keep them (the latest grid only): the exact outputs at that grid
+        (:meth:`slab_receptance`, :meth:`rail_line_point_receptance`,
+        :meth:`surface_response` with ``exact=True``) read them, and the internal grid
+        reuses the frequencies it shares (the convergence check's, ``convergence.outputs``)."""
+        frequency = np.unique(np.asarray(frequency, dtype=float))
+        h, q, s, load = self._line_pass(frequency, self.reference_position)
+        self.base.remember_line(frequency, h)
+        self._exact_state = (frequency, h, q, s, load)
+
+    def _exact_at(self, frequency: np.ndarray, x_load: float) -> tuple | None:
+        """The :meth:`solve_exact` state if it holds ``frequency`` [Hz] and ``x_load`` [m]."""
+        state = self._exact_state
+        if state is None or float(x_load) != self.reference_position:
+            return None
+        if state[0].shape != frequency.shape or np.any(state[0] != frequency):
+            return None
+        return state
 
     def _spread(self, frequency: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Modal line loads of unit rail forces at ``x`` [m], (nf, nx_modes, npos).
@@ -230,13 +268,11 @@ class SlabOnGround:
             h = self.line_modal_receptance(frequency)
             load = self._couple(frequency, self._spread(frequency, x_load), h)
             resp = self._spread(frequency, x_response)
-            return np.swapaxes(load, 1, 2) @ (np.swapaxes(h, 1, 2) @ resp)  # [l, r]
+            return _seen_by(load, h, resp)
         f_int = self._internal_frequency
         h = self._internal_line()
         load = self._couple(f_int, self._spread(f_int, x_load), h)
-        resp = self._spread(f_int, x_response)
-        g_int = np.swapaxes(load, 1, 2) @ (np.swapaxes(h, 1, 2) @ resp)  # (nf, nl, nr)
-        return _interpolate(f_int, g_int, frequency)
+        return _interpolate(f_int, _seen_by(load, h, self._spread(f_int, x_response)), frequency)
 
     def rail_line_point_receptance(
         self, frequency: np.ndarray, x: float, *, exact: bool = False
@@ -326,8 +362,13 @@ class SlabOnGround:
             w = self.base.surface_from_modal(f_int, q, s, points)
             w += self.base.residual_on_slab(f_int, points, line_load)
             return _interpolate(f_int, w, frequency)
-        spread = self._spread(frequency, np.array([float(x_load)]))  # (nf, nx, 1)
         base = self.base
+        state = self._exact_at(frequency, float(x_load))
+        if state is not None:  # solved exactly at this grid for this load: solve_exact
+            _, _, q, s, line_load = state
+            w = base.surface_from_modal(frequency, q, s, points)
+            return w + base.residual_on_slab(frequency, points, line_load)
+        spread = self._spread(frequency, np.array([float(x_load)]))  # (nf, nx, 1)
         q = np.empty((frequency.size, base.modes.count), dtype=complex)
         s = np.empty_like(q)
         line_load = np.empty((frequency.size, base.n_values.size), dtype=complex)
@@ -347,6 +388,19 @@ class SlabOnGround:
             line_load[sl] = load[:, :, 0]
         w = base.surface_from_modal(frequency, q, s, points)
         return w + base.residual_on_slab(frequency, points, line_load)
+
+
+def _seen_by(load: np.ndarray, h: np.ndarray, resp: np.ndarray) -> np.ndarray:
+    """``G_s[f, l, r] = sum_nn' b[f, n, l] H[f, n', n] c[f, n', r]`` [m/N], (nf, nl, nr): the
+    slab's displacement seen through the response projections ``resp`` (nf, nx, nr) for
+    the modal line loads ``load`` (nf, nx, nl) of ``H`` (nf, nx, nx). Contracted on the
+    load side first, ``(b^T H^T) c``: O(nf nx (nx nl + nl nr)) instead of O(nf nx^2 nr)
+    for the many responses of a transfer receptance; the frequency-independent projections
+    of a rail without viscous pad damping (a broadcast ``resp``) enter as one product."""
+    bh = np.swapaxes(h @ load, 1, 2)  # (nf, nl, nx)
+    if resp.ndim == 3 and resp.strides[0] == 0:  # the same projections at every frequency
+        return bh @ resp[0]
+    return bh @ resp
 
 
 def _interpolate(f_int: np.ndarray, values: np.ndarray, frequency: np.ndarray) -> np.ndarray:

@@ -37,17 +37,45 @@ def mode_transform_1d(n: np.ndarray, length: float, k: np.ndarray) -> np.ndarray
     """Real part ``Xt_n(k)`` [m] of the modes' Fourier transforms (module docstring).
 
     ``n`` mode numbers (1D), ``length`` [m], ``k`` [rad/m] any shape; returns
-    ``(len(n),) + k.shape``.
+    ``(len(n),) + k.shape``. The two sincs of the module docstring share their numerators
+    (``sin(a -+ b)`` with ``a = k L/2``, ``b = n pi/2``, is ``+-sin a`` or ``+-cos a``), so
+
+        even n:  Xt_n = L a sin(a) / (a^2 - b^2),      odd n:  Xt_n = L a cos(a) / (a^2 - b^2)
+
+    one sine and cosine per wavenumber instead of two sines per mode and wavenumber. Within
+    ``NEAR_NODE`` of a node ``a = +-b`` (the removable singularity) the sinc form is used.
     """
     n = np.asarray(n)
     k = np.asarray(k, dtype=float)
-    kn = (n * np.pi / length).reshape((-1,) + (1,) * k.ndim)
+    shape = (-1,) + (1,) * k.ndim
+    a = (0.5 * length) * k
+    b = (0.5 * np.pi * n).reshape(shape)
+    odd = n % 2 == 1
+    out = np.empty((n.size,) + k.shape)
+    denominator = (a * a)[None] - b * b  # (a - b)(a + b)
+    with np.errstate(divide="ignore", invalid="ignore"):  # the nodes are replaced below
+        out[~odd] = (length * a * np.sin(a))[None] / denominator[~odd]
+        out[odd] = (length * a * np.cos(a))[None] / denominator[odd]
+    # |a -+ b| < NEAR_NODE implies |a^2 - b^2| < NEAR_NODE (|a| + b)
+    near = np.nonzero(np.abs(denominator) < NEAR_NODE * (np.abs(a)[None] + b + NEAR_NODE))
+    if near[0].size:
+        out[near] = _sinc_transform(n[near[0]], length, k[near[1:]])
+    return out
+
+
+#: distance ``|a -+ b|`` [-] from a node within which :func:`mode_transform_1d` takes the
+#: sinc form (the closed form's relative round-off is ~ eps (1 + b / |a - b|))
+NEAR_NODE = 1.0
+
+
+def _sinc_transform(n: np.ndarray, length: float, k: np.ndarray) -> np.ndarray:
+    """``Xt_n(k)`` [m] by the module docstring's sinc sums, elementwise in ``n`` and ``k``."""
+    kn = n * np.pi / length
     half = 0.5 * length
     minus = np.sinc((k - kn) * half / np.pi)  # numpy sinc(x) = sin(pi x) / (pi x)
     plus = np.sinc((k + kn) * half / np.pi)
-    odd_flat = n % 2 == 1
-    sign = np.where(odd_flat, -((-1.0) ** ((n - 1) // 2)), (-1.0) ** (n // 2)).reshape(kn.shape)
-    odd = odd_flat.reshape(kn.shape)
+    odd = n % 2 == 1
+    sign = np.where(odd, -((-1.0) ** ((n - 1) // 2)), (-1.0) ** (n // 2))
     return sign * half * np.where(odd, minus - plus, minus + plus)
 
 

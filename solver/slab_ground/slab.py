@@ -43,6 +43,7 @@ from solver.ground.kernel import GroundKernel
 from solver.scenario import Ground, SlabPlate
 from solver.slab_ground.mobility import (
     RadialQuadrature,
+    mobility_by_panel,
     mobility_matrices,
     overlap_matrices,
     receiver_transforms,
@@ -52,6 +53,11 @@ from solver.slab_ground.residual import ModalResidual
 
 #: most frequencies whose unit line solutions are kept (the convergence check's grid)
 UNIT_CACHE_FREQUENCIES = 16
+#: packed angular overlaps larger than this [bytes] are not built for a grid of at most
+#: ``PANEL_SUM_FREQUENCIES`` frequencies (a convergence check's finer level): its
+#: mobilities are summed panel by panel instead (``mobility.mobility_by_panel``)
+OVERLAP_BYTES_KEPT = 1e9
+PANEL_SUM_FREQUENCIES = 64
 
 
 @dataclass(frozen=True)
@@ -195,21 +201,43 @@ class SlabGround:
         """``H`` for ``frequency`` if the latest solve was on that grid, else None."""
         return self._line_cache.get(np.asarray(frequency, dtype=float).tobytes())
 
+    def _panel_sum(self, nf: int) -> bool:
+        """Whether the mobilities of ``nf`` frequencies are summed panel by panel, the
+        overlaps not kept (a short grid on a level whose overlaps would be large and are
+        not built yet: ``OVERLAP_BYTES_KEPT``)."""
+        if self._overlaps is not None or nf > PANEL_SUM_FREQUENCIES:
+            return False
+        packed = sum(c.size * (c.size + 1) // 2 for c in self.modes.classes)
+        return 8.0 * packed * self.quadrature.k.size > OVERLAP_BYTES_KEPT
+
+    def mobilities(self, frequency: np.ndarray) -> list[np.ndarray]:
+        """``Gamma(f)`` [m^5/N] per parity class, (nf, nc, nc), at ``frequency`` [Hz]
+        (``mobility.mobility_matrices`` on the kept overlaps, or summed panel by panel
+        for a short grid: :meth:`_panel_sum`)."""
+        weights = self.quadrature.weights(self.kernel, frequency)
+        if self._panel_sum(frequency.size):
+            return mobility_by_panel(
+                self.modes, self.quadrature, weights, self.discretisation.angular_factor
+            )
+        return mobility_matrices(weights, self.overlaps)
+
     def solve_chunks(self, frequency: np.ndarray, rhs: np.ndarray):
         """Yield ``(slice, q, s)`` per frequency chunk for the modal loads ``rhs`` (nm, nr).
 
         ``q`` plate modal displacements [m/N per unit rhs], ``s`` traction coefficients
-        [Pa per unit rhs], both (chunk, nm, nr); eq. (1).
+        [Pa per unit rhs], both (chunk, nm, nr); eq. (1). A short grid summed panel by
+        panel (:meth:`_panel_sum`) is one chunk.
         """
-        overlaps = self.overlaps
         norm = self.modes.norm
         kk4 = self.modes.wavenumber**4
         step = self.discretisation.frequency_chunk
+        if self._panel_sum(frequency.size):
+            step = max(step, frequency.size)
         for start in range(0, frequency.size, step):
             f = frequency[start : start + step]
             omega2 = (2.0 * np.pi * f) ** 2
             plate = column(self.plate_stiffness(f))
-            gammas = mobility_matrices(self.quadrature.weights(self.kernel, f), overlaps)
+            gammas = self.mobilities(f)
             q = np.zeros((f.size, self.modes.count, rhs.shape[1]), dtype=complex)
             s = np.zeros_like(q)
             for idx, gamma in zip(self.modes.classes, gammas, strict=True):
@@ -219,7 +247,8 @@ class SlabGround:
                 if cols.size == 0:
                     continue
                 p = plate * kk4[idx][None, :] - self.mass_per_area * omega2[:, None]
-                mat = p[:, :, None] * gamma + np.diag(norm[idx])[None]
+                mat = p[:, :, None] * gamma
+                mat[:, np.arange(idx.size), np.arange(idx.size)] += norm[idx][None, :]
                 b = np.broadcast_to(rhs[np.ix_(idx, cols)], (f.size, idx.size, cols.size))
                 s_c = np.linalg.solve(mat, b)
                 s[:, idx[:, None], cols[None, :]] = s_c
@@ -316,5 +345,7 @@ class SlabGround:
             for z in np.unique(depth[off]):
                 sel = depth[off] == z
                 c = quad.weights(self.kernel, frequency, depth=float(z))  # (nf, nnodes)
-                out[:, np.flatnonzero(off)[sel]] = np.einsum("fl,pli,fi->fp", c, b[sel], s)
+                # w_p(f) = sum_l c_l(f) sum_i B_pli s_i(f): the modal sum as a product first
+                bs = s @ np.swapaxes(b[sel], 1, 2)  # (npts, nf, nnodes)
+                out[:, np.flatnonzero(off)[sel]] = np.einsum("fl,pfl->fp", c, bs)
         return out

@@ -283,20 +283,17 @@ def _discrete_columns(freq, exact, poles, dt, weight, zero_imag=None, zero_weigh
     """:func:`fit_discrete` of each column of ``exact`` with its own weight column, the
     direct term (the kernel's lag 0, the current-step compliance) at least ``floor``
     (n_col,) [m/N] (default 0): a hysteretic receptance, not causal, can leave the free
-    fit a negative one, which no passive track has."""
-    fits = []
-    for j in range(exact.shape[1]):
-        low = 0.0 if floor is None else max(float(floor[j]), 0.0)
-        fit = fit_discrete(freq, exact[:, j], poles, dt, weight[:, j], None, zero_imag,
-                           zero_weight)  # fmt: skip
-        if fit.constant[0] < low:
-            fit = fit_discrete(freq, exact[:, j], poles, dt, weight[:, j], np.full(1, low),
-                               zero_imag, zero_weight)  # fmt: skip
-        fits.append(fit)
-    return DiscreteModel(
-        fits[0].poles, dt, np.concatenate([f.residues for f in fits], axis=1),
-        np.concatenate([f.constant for f in fits]),
-    )  # fmt: skip
+    fit a negative one, which no passive track has. All columns in one call (one basis),
+    then those below their floor again with the direct term fixed there."""
+    low = np.zeros(exact.shape[1]) if floor is None else np.maximum(np.asarray(floor), 0.0)
+    fit = fit_discrete(freq, exact, poles, dt, weight, None, zero_imag, zero_weight)
+    residues, constant = fit.residues.copy(), fit.constant.copy()
+    again = np.flatnonzero(constant < low)
+    if again.size:
+        fixed = fit_discrete(freq, exact[:, again], poles, dt, weight[:, again], low[again],
+                             zero_imag, zero_weight)  # fmt: skip
+        residues[:, again], constant[again] = fixed.residues, fixed.constant
+    return DiscreteModel(fit.poles, dt, residues, constant)
 
 
 def passivity_grid(fit_frequency: np.ndarray, dt: float) -> np.ndarray:

@@ -151,7 +151,9 @@ def fit_discrete(
 ) -> DiscreteModel:  # fmt: skip
     """Residues and direct terms of :class:`DiscreteModel` for fixed continuous ``poles``
     [rad/s], by weighted least squares on ``response`` (nf, n_resp) [m/N] at
-    ``frequency`` [Hz] (``weight`` (nf,) shared by every response: one solve for all).
+    ``frequency`` [Hz]. ``weight`` (nf,) is shared by every response (one solve for all);
+    (nf, n_resp) gives each response its own (one solve each, on the same basis, which
+    is built once).
 
     ``constant`` (n_resp,) [m/N] fixes the direct terms (``None``: fitted too);
     ``zero_imag`` [Hz] with ``zero_weight`` adds rows ``Im H_d = 0`` there (the passivity
@@ -177,20 +179,38 @@ def fit_discrete(
     response = np.asarray(response, dtype=complex).reshape(nf, -1)
     if constant is not None:
         response = response - np.asarray(constant, dtype=float)[None, :]
-    w = np.ones(nf) if weight is None else np.asarray(weight, dtype=float)
-    a = w[:, None] * phi
-    b = w[:, None] * response
-    rows_a, rows_b = [a.real, a.imag], [b.real, b.imag]
+    zero_rows = None
     if zero_imag is not None and np.size(zero_imag):
         wz = np.broadcast_to(np.asarray(zero_weight, dtype=float), np.shape(zero_imag))
-        rows_a.append(wz[:, None] * basis(zero_imag).imag)
-        rows_b.append(np.zeros((np.size(zero_imag), response.shape[1])))
-    a = np.concatenate(rows_a, axis=0)
-    b = np.concatenate(rows_b, axis=0)
-    norms = np.linalg.norm(a, axis=0)
-    norms[norms == 0.0] = 1.0
-    coef = np.linalg.lstsq(a / norms, b, rcond=None)[0] / norms[:, None]
+        zero_rows = wz[:, None] * basis(zero_imag).imag
+    w = np.ones(nf) if weight is None else np.asarray(weight, dtype=float)
+    if w.ndim == 1:
+        coef = _weighted_lstsq(phi, response, w, zero_rows)
+    else:
+        coef = np.column_stack([
+            _weighted_lstsq(phi, response[:, j : j + 1], w[:, j], zero_rows)[:, 0]
+            for j in range(response.shape[1])
+        ])  # fmt: skip
     n = real.size + 2 * cplx.size
     c0 = coef[n].astype(float) if constant is None else np.asarray(constant, dtype=float)
     return DiscreteModel(_all_poles(real, cplx), dt, _complex_residues(coef[:n], real.size),
                          np.array(c0, dtype=float).reshape(-1))  # fmt: skip
+
+
+def _weighted_lstsq(
+    phi: np.ndarray, response: np.ndarray, w: np.ndarray, zero_rows: np.ndarray | None
+) -> np.ndarray:
+    """Real coefficients ``x`` minimising ``|w (phi x - response)|^2`` (real and imaginary
+    rows) plus ``|zero_rows x|^2``; ``phi`` (nf, nb) complex, ``response`` (nf, nr),
+    ``w`` (nf,); columns scaled to unit norm for the solve. Returns (nb, nr)."""
+    a = w[:, None] * phi
+    b = w[:, None] * response
+    rows_a, rows_b = [a.real, a.imag], [b.real, b.imag]
+    if zero_rows is not None:
+        rows_a.append(zero_rows)
+        rows_b.append(np.zeros((zero_rows.shape[0], response.shape[1])))
+    a = np.concatenate(rows_a, axis=0)
+    b = np.concatenate(rows_b, axis=0)
+    norms = np.linalg.norm(a, axis=0)
+    norms[norms == 0.0] = 1.0
+    return np.linalg.lstsq(a / norms, b, rcond=None)[0] / norms[:, None]
