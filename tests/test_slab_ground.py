@@ -363,3 +363,24 @@ def test_cross_modal_mobility_matches_a_plain_cartesian_quadrature(parity_class)
     mine = mobility_matrices(weights, model.overlaps)[parity_class][0][:6, :6]
     reference = _cartesian_mobility(model, 30.0, idx, 0.02)
     assert np.abs(mine - reference).max() < 2e-5 * np.abs(reference).max()
+
+
+def _tram_slab_part(design_frequency: float = 100.0) -> SlabOnGround:
+    """The tram study's slab (28 x 6.6 x 0.4 m) on its stiff ground, no rail."""
+    slab = SlabPlate(28.0, 6.6, 0.4, 25e9, 0.3, 2500.0, 0.03, 1.65)
+    stiff = Ground(Medium(800.0, 1800.0, 2500.0, 0.03, 0.03))
+    return SlabOnGround(slab, stiff, None, design_frequency)
+
+
+def test_panel_summed_mobilities_are_the_kept_overlaps_sum():
+    """A short grid on a large level sums Gamma panel by panel without keeping the
+    overlaps (mobility.mobility_by_panel: memory O(nf nc^2)); it is the same sum as
+    mobility_matrices on the kept overlaps, to round-off (1e-13 of the largest entry)."""
+    from solver.slab_ground.mobility import mobility_by_panel, mobility_matrices
+
+    model = _tram_slab_part(60.0)
+    weights = model.quadrature.weights(model.kernel, np.array([0.0, 20.0, 60.0]))
+    by_panel = mobility_by_panel(model.modes, model.quadrature, weights)
+    kept = mobility_matrices(weights, model.overlaps)
+    for a, b in zip(kept, by_panel, strict=True):
+        assert np.abs(a - b).max() < 1e-13 * np.abs(a).max()

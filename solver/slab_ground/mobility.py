@@ -243,6 +243,10 @@ def mobility_matrices(
     return out
 
 
+#: radial nodes whose overlaps :func:`mobility_by_panel` gathers before each product
+PANEL_GROUP_NODES = 100
+
+
 def mobility_by_panel(
     modes: PlateModes,
     quadrature: RadialQuadrature,
@@ -250,15 +254,35 @@ def mobility_by_panel(
     angular_factor: float = 1.0,
 ) -> list[np.ndarray]:
     """:func:`mobility_matrices` without keeping the overlaps: ``Gamma(f)`` (nf, nc, nc)
-    [m^5/N] per class summed panel by panel as :func:`panel_overlaps` yields them, for
-    ``weights`` (nf, nnodes) of a few frequencies (memory O(nf nc^2) instead of
-    O(nnodes nc^2); the same sum, so the same values to round-off)."""
+    [m^5/N] per class summed over groups of about ``PANEL_GROUP_NODES`` radial nodes as
+    :func:`panel_overlaps` yields them, for ``weights`` (nf, nnodes) of a few
+    frequencies (memory O((nf + PANEL_GROUP_NODES) nc^2) instead of O(nnodes nc^2); the
+    same sum, so the same values to round-off)."""
     nf = weights.shape[0]
-    sums = [np.zeros((nf, c.size * (c.size + 1) // 2), dtype=complex) for c in modes.classes]
+    sizes = [c.size * (c.size + 1) // 2 for c in modes.classes]
+    sums = [np.zeros((nf, n), dtype=complex) for n in sizes]
+    order = quadrature.reference_nodes.size
+    rows = max(order, PANEL_GROUP_NODES - PANEL_GROUP_NODES % order)
+    buffers = [np.empty((rows, n)) for n in sizes]
+    held: list[np.ndarray] = []
+
+    def flush() -> None:
+        if held:
+            nodes = np.concatenate(held)
+            for total, buffer in zip(sums, buffers, strict=True):
+                if buffer.shape[1]:
+                    total += _weighted(weights[:, nodes], buffer[: nodes.size])
+            held.clear()
+
     for nodes, packed in panel_overlaps(modes, quadrature, angular_factor):
-        for c, a in enumerate(packed):
+        start = sum(h.size for h in held)
+        for buffer, a in zip(buffers, packed, strict=True):
             if a is not None:
-                sums[c] += _weighted(weights[:, nodes], a)
+                buffer[start : start + nodes.size] = a
+        held.append(nodes)
+        if start + 2 * nodes.size > rows:
+            flush()
+    flush()
     return [_unpack(g, c.size) for g, c in zip(sums, modes.classes, strict=True)]
 
 
