@@ -307,6 +307,7 @@ def fitted_kernel_family(
     period: float | None = None,
     n_near: int = 0,
     progress: Callable[[float], None] | None = None,
+    fitted_transfers: bool = False,
 ) -> KernelFamily:
     """The :class:`KernelFamily` of wheels at ``offsets`` [m] behind the leading one:
     each wheel's own moving kernel from the causal model ``fit`` (positions
@@ -315,7 +316,10 @@ def fitted_kernel_family(
     (:func:`moving_kernels`: a transfer to a wheel metres away winds its phase too fast
     for the point receptance's poles, 20 % error at 2 kHz over 12 m on a Winkler beam),
     unless those are not causal (more than ``TRANSFER_CAUSALITY`` of their RMS at
-    negative times), when they come from the causal model too.
+    negative times), or ``fitted_transfers``, when they come from the causal model too
+    (whose poles the transfers then placed as well: :func:`~.causal_fit.fit_track`
+    ``leads``): one pole set for the whole matrix, which its passivity enforcement
+    (:mod:`.passivity`) perturbs.
     Its ``causality`` is that of the transfer kernels used (0 for one wheel)."""
     offsets = np.asarray(offsets, dtype=float)
     n_w = offsets.size
@@ -329,9 +333,12 @@ def fitted_kernel_family(
     causality = 0.0
     if not np.all(own):
         others, index = np.unique(lead[~own], return_inverse=True)
-        t_tr, s_tr, causality = moving_kernels(
-            track, fit.positions, others, speed, fit.discrete.dt, n_taps, dx, n_near
-        )
+        if fitted_transfers:
+            t_tr, s_tr, causality = np.empty(0), np.empty(0), np.inf
+        else:
+            t_tr, s_tr, causality = moving_kernels(
+                track, fit.positions, others, speed, fit.discrete.dt, n_taps, dx, n_near
+            )
         if causality > TRANSFER_CAUSALITY:  # not causal: the causal model's transfers
             t_tr, s_tr = fitted_kernels(track, fit, others, speed, n_taps, dx, n_near)
             causality = 0.0

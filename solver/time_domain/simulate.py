@@ -17,6 +17,7 @@ supports; ``-length/2`` from the slab centre for finite slabs).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -37,6 +38,7 @@ from solver.time_domain.causal_fit import (
     fit_track,
     one_blas_thread,
 )
+from solver.time_domain.green import truncation_error
 from solver.time_domain.loop import (
     HERTZ,
     LINEAR,
@@ -46,6 +48,7 @@ from solver.time_domain.loop import (
     static_rail_displacement,
 )
 from solver.time_domain.moving import KernelFamily, fitted_kernel_family
+from solver.time_domain.passivity import PassivityReport, enforce
 from solver.time_domain.stability import (
     LOAD_MARGIN,
     kernel_nyquist_compliance,
@@ -187,27 +190,30 @@ def causal_kernels(
     positions: np.ndarray,
     period: float | None,
     progress: Progress,
-) -> tuple[TrackFit, KernelFamily, float, float]:
+) -> tuple[TrackFit, KernelFamily, PassivityReport | None, float]:
     """The causal model of the track's receptances and its moving kernels.
 
-    Returns the fit, the kernel family, the worst in-band error of the transfer
-    receptances the kernels start from (between wheels, against the point receptance's
-    peak) [-] and the kernel envelope left at the length used [-]."""
+    Returns the fit, the kernel family (several wheels: made passive,
+    :func:`passive_family`), the passivity enforcement's report (``None`` for one
+    wheel) and the kernel envelope left at the length used [-]."""
     progress(0.02, "causal fit of the track's receptances")
-    leads = np.zeros(1)  # the transfers between wheels go by inverse FFT (moving.py)
+    # several wheels on a track with loss factors (causal damping model, or a hysteretic
+    # receptance, TrackFit.hysteretic): the transfers
+    # between the wheels place the poles too (one pole set for the whole matrix,
+    # Gustavsen & Semlyen 1999), their kernels come from the fit, and the matrix is made
+    # passive (passive_family); without loss factors, as before (inverse-FFT transfers)
+    damping = getattr(scenario.analysis, "damping", None)
+    causal = bool(getattr(damping, "causal", False)) and bool(hysteretic_parts(scenario))
+    multiport = offsets.size > 1 and causal
+    leads = np.unique(np.abs(offsets[None, :] - offsets[:, None])) if multiport else np.zeros(1)
     freq = scenario.analysis.frequencies
     n_values = offsets.size**2 * positions.size
     fit = fit_track(track, positions, leads, freq, dt)
+    if offsets.size > 1 and not multiport and fit.hysteretic:  # loss factors in the model
+        multiport, leads = True, np.unique(np.abs(offsets[None, :] - offsets[:, None]))
+        fit = fit_track(track, positions, leads, freq, dt)
     if fit.error > FIT_LIMIT:
         raise ModelInputError(_fit_failure(fit))
-    if offsets.size > 1 and fit.hysteretic:
-        raise UnsupportedModel(
-            "time domain with several wheels on a track with hysteretic damping (loss "
-            "factors): the wheels' coupling through the track has no passive causal model "
-            "yet (the metro half car's forces rang at 3-5 MN on the inverse-FFT transfers "
-            "and grew without bound on fitted ones); give the track viscous damping, or "
-            "run one wheel"
-        )
     n_taps, tail = kernel_length(fit, n_values)
     if scenario.speed > 0.0:  # the poles must hold the transfers the moving kernels read
         travel = scenario.speed * dt * n_taps * TRANSFER_FRACTIONS
@@ -230,8 +236,44 @@ def causal_kernels(
     family = fitted_kernel_family(
         track, fit, offsets, scenario.speed, n_taps, dx, period=period, n_near=n_near,
         progress=lambda f: progress(0.05 + 0.25 * f, f"kernels, {n_taps} taps"),
+        fitted_transfers=multiport,
     )  # fmt: skip
-    return fit, family, 0.0, tail
+    passivity = None
+    if multiport:
+        progress(0.3, "passivity of the wheel-to-wheel kernels")
+        family, passivity = passive_family(family, offsets, fit, scenario.speed > 0.0)
+    return fit, family, passivity, tail
+
+
+def passive_family(
+    family: KernelFamily, offsets: np.ndarray, fit: TrackFit, moving: bool = True,
+    iterations: int | None = None,
+) -> tuple[KernelFamily, PassivityReport]:  # fmt: skip
+    """The kernel matrix of several wheels made passive (:func:`.passivity.enforce`)
+    over the analysis band and above it (``moving``: not below the band, where the
+    moving frame's quasi-static non-reciprocity, the loads' drag, is physical; at zero
+    speed everywhere); refused (:class:`~solver.errors.ModelInputError`) when the
+    enforcement does not get there, since the loop could then grow."""
+    lead = offsets[None, :] - offsets[:, None]
+    _, index = np.unique(np.round(lead, 9), return_inverse=True)
+    in_band = fit.in_band
+    peak = float(np.max(np.abs(fit.exact[in_band])))
+    taps, report = enforce(
+        family.taps, index.reshape(lead.shape), fit.poles, fit.discrete.dt, fit.frequency,
+        fit.weight, in_band, peak, f_low=float(fit.band[0]) if moving else 0.0,
+        iterations=iterations,
+    )  # fmt: skip
+    if not report.passive:
+        raise ModelInputError(
+            "time domain with several wheels: the matrix of the track's kernels between the "
+            f"wheels is not passive (its admittance's Hermitian part has an eigenvalue "
+            f"{report.before:.2g} of the point receptance's peak on the wrong side at "
+            f"{report.worst_frequency:.4g} Hz) and the passivity enforcement (residue "
+            f"perturbation, {report.iterations} rounds) left {report.after:.2g}: the "
+            "coupled loop could grow without bound, so it is not run; the frequency-domain "
+            "results stand"
+        )
+    return dataclasses.replace(family, taps=taps, truncation=truncation_error(taps)), report
 
 
 def _fit_failure(fit: TrackFit) -> str:
@@ -274,13 +316,15 @@ def fit_warning(fit: TrackFit, transfer_error: float, hysteretic: list[str]) -> 
     which = (
         f"point receptance at x = {fit.worst_position:g} m"
         if fit.error >= transfer_error
-        else "transfer receptances between the wheels"
+        else "kernels between the wheels (changed to make them passive)"
     )
     if hysteretic or fit.hysteretic:
         parts = f" (constant loss factors: {', '.join(hysteretic)})" if hysteretic else ""
         cause = (
             f"hysteretic damping{parts} is not causal, and no causal model equals it over "
-            "a wide band (Kramers-Kronig)"
+            "a wide band (Kramers-Kronig; by Bode's gain-phase relation a constant loss "
+            "factor needs a stiffness that grows with frequency); analysis.damping.model "
+            '"causal" gives both domains one causal model'
         )
     else:
         cause = "the receptance needs more poles than the fit allows"
@@ -381,6 +425,7 @@ class Prepared:
     transfer_error: float = 0.0  # in-band error of the wheel-to-wheel transfers [-]
     kernel_tail: float = 0.0  # kernel envelope left at the length used, over its peak
     warnings: list[str] = field(default_factory=list)
+    passivity: PassivityReport | None = None  # several wheels: the kernels made passive
 
 
 def _run_length(scenario: Scenario) -> tuple[float, int]:
@@ -464,10 +509,11 @@ def prepare(
 
     positions, period, x_start = _family_layout(scenario, run_length, track)
     with one_blas_thread():
-        fit, family, transfer_error, tail = causal_kernels(
+        fit, family, passivity, tail = causal_kernels(
             track, scenario, offsets, dt, positions, period, progress
         )
         check_stability(scenario, track, vehicle, stepped, family, dt, c_h, p0)
+    transfer_error = 0.0 if passivity is None else passivity.change
     n_taps = family.taps.shape[-1]
     progress(0.3, "excitation and static state")
 
@@ -540,7 +586,7 @@ def prepare(
         )
     return Prepared(
         problem, family, dt, x, first_impact, vehicle_note, track_note, norm, fit,
-        transfer_error, tail, warnings,
+        transfer_error, tail, warnings, passivity,
     )  # fmt: skip
 
 
@@ -610,6 +656,17 @@ def simulate(
     )
     if nw > 1:
         result.summary["time_domain.transfer_kernel_causality"] = family.causality
+    if prep.passivity is not None:
+        report = prep.passivity
+        result.summary.update(
+            {
+                "time_domain.passivity_violation_before": report.before,
+                "time_domain.passivity_violation": report.after,
+                "time_domain.passivity_change": report.change,
+                "time_domain.passivity_iterations": report.iterations,
+                "time_domain.passivity_cpu_s": report.cpu_s,
+            }
+        )
     result.series.append(fit_series(fit, scenario))
     warnings = list(prep.warnings)
     if hist.newton_failures:

@@ -1,0 +1,360 @@
+"""Passivity of the wheel-to-wheel kernel matrix of several wheels: check and enforcement.
+
+Several wheels on a track see the matrix of moving Green's functions
+``taps[i, j, p, m]`` (:class:`~.moving.KernelFamily`: rail displacement under wheel
+``i`` [m] per unit force [N] of wheel ``j`` applied ``m`` steps earlier at load position
+``p``), whose discrete-time transform at ``z = exp(i theta)``, ``theta = w dt``, is
+
+    H_ij(theta) = sum_m h_ij[m] exp(-i theta m)    [m/N].
+
+Passivity (the track gives back no more energy than it was given): the work the contact
+forces do on the rail, trapezoidal in time, ``W = sum_n (F_n + F_(n-1))^T (w_n - w_(n-1))
+/ 2``, is by Parseval ``(1 / pi) int_0^pi F^H Y_h(theta) F dtheta`` with the Hermitian
+part ``Y_h = -sin(theta) P(theta)`` of the discrete admittance ``Y_d = i sin(theta) H``
+(the analogue of ``Y = i w H``, velocity per force), where
+
+    P(theta) = (H - H^H) / (2 i)                                             (1)
+
+(``Im H`` entry by entry for a reciprocal, symmetric ``H``). The kernels are passive for
+every force history iff ``P(theta)`` is negative semi-definite for ``0 < theta < pi``
+(Gustavsen & Semlyen, Enforcing passivity for admittance matrices approximated by
+rational functions, IEEE Trans. Power Systems 16(1), 2001, eq. 4: the eigenvalues of
+``Re Y`` non-negative at every frequency); a causal passive multi-port then cannot make
+the contact loop grow (Willems, Dissipative dynamical systems, Arch. Rational Mech.
+Anal. 45, 1972).
+
+The point kernels come from a passive causal fit (:mod:`.causal_fit`), the transfers
+between wheels from another route (inverse FFT of the track's transfer receptances,
+or the fit's poles at distances metres away: :func:`~.moving.fitted_kernel_family`);
+their matrix need not be passive (the issue-11 finding: the metro half car on causal
+damping, fitted to 0.42 %, rang up to 5e10 N). :func:`enforce` makes it passive by
+residue perturbation (Gustavsen & Semlyen 2001, §III): a correction
+
+    dH_l(theta) = sum_k dc_lk b_k(theta),   b_k = sum_(m=1)^(L-1) E_k^(m-1) exp(-i theta m)  (2)
+
+with the fit's poles (``E_k = exp(p_k dt)``, the discrete model of
+:class:`~.rational.DiscreteModel` truncated at the kernel's ``L`` taps, so the
+correction is causal and decays as the track does), one per wheel lead ``l`` (pairs
+with the same lead share a kernel), minimising the change of the model on the fit grid,
+``sum_ij sum_f w_f^2 |dH_ij(f)|^2`` (the fit's own least-squares weights), subject to
+the first-order eigenvalue constraints
+
+    lambda_n + v_n^H dP v_n <= -margin,   v^H dP v = Im(v^H dH v)                  (3)
+
+at the frequencies where the largest eigenvalue of ``P`` peaks above ``-margin`` (G&S
+2001 eq. 11-12). That quadratic programme is a least-distance problem once the cost is
+factored (``y = R x``, ``R`` the triangle of the weighted basis), solved exactly by
+non-negative least squares (Lawson & Hanson, Solving Least Squares Problems, 1974, ch.
+23, algorithm LDP); the linearisation is renewed on the corrected model until the dense
+grid is passive (G&S 2001 §III-C, iterations).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+from solver.time_domain.rational import discrete_powers
+from solver.time_domain.vector_fit import _all_poles, _complex_residues, _split
+
+#: target margin of the largest eigenvalue of ``P`` (1), over the point receptance's peak
+MARGIN = 1e-4
+#: the kernels count as passive when the largest eigenvalue is below this (over the peak)
+TOLERANCE = 1e-6
+#: linearise-and-correct rounds before the enforcement gives up
+ITERATIONS = 12
+#: constraint frequencies added per round (local maxima of the violation first)
+POINTS_PER_ROUND = 800
+#: fewest points of the uniform dense grid from 0 to the Nyquist frequency; at least
+#: four per ``pi / L`` (the transform of an ``L``-tap kernel varies on that scale)
+MIN_DENSE = 8192
+#: complex pole pairs added above the band for the correction, and their damping ratio
+EXTRA_PAIRS, EXTRA_DAMPING = 8, 0.05
+#: ridge of the correction's cost (relative, on unit-scaled basis columns)
+RIDGE = 1e-6
+#: log-spaced points below the dense grid's first nonzero frequency
+LOW_POINTS = 60
+
+
+@dataclass(frozen=True)
+class PassivityReport:
+    """What :func:`enforce` found and did.
+
+    ``before``, ``after``: the largest eigenvalue of ``P`` (1) over the dense grid,
+    over the point receptance's peak [-] (positive: not passive); ``worst_frequency``
+    [Hz] where it was before; ``change`` the largest in-band change of any kernel's
+    transform over that peak [-]; ``iterations`` rounds used; ``cpu_s`` [s]; ``low`` the
+    violation left below ``f_low`` [Hz], where it is not enforced [-]."""
+
+    before: float
+    after: float
+    worst_frequency: float
+    change: float
+    iterations: int
+    cpu_s: float
+    passive: bool
+    low: float = 0.0
+    f_low: float = 0.0
+
+
+def dense_frequencies(n_taps: int, dt: float) -> tuple[np.ndarray, int]:
+    """The check grid [Hz]: ``LOW_POINTS`` log-spaced below its first bin, then the
+    ``n_fft / 2 + 1`` bins ``k / (n_fft dt)`` of an FFT of length ``n_fft`` (a power of
+    two, at least ``max(MIN_DENSE, 8 L)``) from 0 to the Nyquist frequency; and
+    ``n_fft``."""
+    n_fft = int(2 ** np.ceil(np.log2(max(MIN_DENSE, 8 * n_taps))))
+    first = 1.0 / (n_fft * dt)
+    low = np.geomspace(1e-3 * first, first, LOW_POINTS + 1)[:-1]
+    return np.concatenate([low, np.fft.rfftfreq(n_fft, dt)]), n_fft
+
+
+def kernel_transform(taps: np.ndarray, frequency: np.ndarray, dt: float,
+                     n_fft: int | None = None) -> np.ndarray:  # fmt: skip
+    """``H_ij`` [m/N] of ``taps`` (nw, nw, P, L) at ``frequency`` [Hz], (nf, nw, nw, P).
+
+    With ``n_fft``, the frequencies from the first exact FFT bin ``1 / (n_fft dt)``
+    on must be the bins of :func:`dense_frequencies` (computed by one real FFT); the
+    others, and all without ``n_fft``, by direct sums."""
+    frequency = np.asarray(frequency, dtype=float)
+    out = np.empty((frequency.size,) + taps.shape[:3], dtype=complex)
+    direct = np.ones(frequency.size, dtype=bool)
+    if n_fft is not None:
+        n_bins = n_fft // 2 + 1
+        spec = np.fft.rfft(taps, n=n_fft, axis=-1)  # exp(-i 2 pi k m / n): H(theta_k)
+        out[-n_bins:] = np.moveaxis(spec, -1, 0)
+        direct[-n_bins:] = False
+    if np.any(direct):
+        m = np.arange(taps.shape[-1])
+        e = np.exp(-2j * np.pi * frequency[direct, None] * dt * m[None, :])  # (nd, L)
+        out[direct] = np.einsum("fm,ijpm->fijp", e, taps)
+    return out
+
+
+def hermitian_eigen(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (ascending) and eigenvectors of ``P = (H - H^H) / (2 i)`` (1) of
+    ``h`` (nf, nw, nw) [m/N]: (nf, nw) and (nf, nw, nw)."""
+    p = (h - np.conj(np.swapaxes(h, -1, -2))) / 2j
+    return np.linalg.eigh(p)
+
+
+def largest_eigenvalue(taps: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The dense grid [Hz] and the passivity violation there [m/N], for each kernel
+    position, (nf,) and (nf, P): ``sin(theta) lambda_max(P)``, minus the least eigenvalue
+    of the admittance's Hermitian part ``Y_h = -sin(theta) P`` (1); positive where the
+    kernels give energy back. (At ``theta = 0`` and ``pi`` it vanishes: no work is done
+    there, and ``P`` of a non-reciprocal moving-frame matrix need not.)"""
+    freq, n_fft = dense_frequencies(taps.shape[-1], dt)
+    h = kernel_transform(taps, freq, dt, n_fft)
+    sin = np.sin(2.0 * np.pi * freq * dt)
+    lam = np.stack([hermitian_eigen(h[..., p])[0][:, -1] for p in range(h.shape[-1])], axis=1)
+    return freq, sin[:, None] * lam
+
+
+def truncated_basis(frequency: np.ndarray, poles: np.ndarray, dt: float,
+                    n_taps: int) -> np.ndarray:  # fmt: skip
+    """Real-coefficient basis (nf, n) of the correction (2): ``b_k(theta) = z^-1 (1 -
+    u^(L-1)) / (1 - u)``, ``u = E_k / z``, the transform of ``E_k^(m-1)``, ``1 <= m < L``;
+    for a complex pair the two real coefficients of its residue, ``b_E + b_conjE`` and
+    ``i b_E - i b_conjE`` (as :func:`~.vector_fit._basis`)."""
+    real, cplx = _split(poles)
+    z = np.exp(2j * np.pi * np.asarray(frequency, dtype=float) * dt)[:, None]
+
+    def geometric(e: np.ndarray) -> np.ndarray:
+        u = e[None, :] / z
+        return (1.0 - u ** (n_taps - 1)) / (1.0 - u) / z
+
+    cols = [geometric(np.exp(real * dt).astype(complex))]
+    if cplx.size:
+        a, b = geometric(np.exp(cplx * dt)), geometric(np.exp(np.conj(cplx) * dt))
+        pair = np.empty((z.shape[0], 2 * cplx.size), dtype=complex)
+        pair[:, 0::2] = a + b
+        pair[:, 1::2] = 1j * a - 1j * b
+        cols.append(pair)
+    return np.concatenate(cols, axis=1)
+
+
+def correction_taps(coef: np.ndarray, poles: np.ndarray, dt: float, n_taps: int) -> np.ndarray:
+    """The kernel [m/N] (n_taps, n_col) of the correction (2) with real coefficients
+    ``coef`` (n, n_col): ``h[0] = 0``, ``h[m] = sum_k c_k E_k^(m-1)``."""
+    real, cplx = _split(poles)
+    residues = _complex_residues(coef, real.size)
+    return (discrete_powers(_all_poles(real, cplx), dt, n_taps) @ residues).real
+
+
+def correction_poles(poles: np.ndarray, f_top: float, f_nyquist: float) -> np.ndarray:
+    """The fit's poles [rad/s] and ``EXTRA_PAIRS`` complex pairs log-spaced from the
+    band's top ``f_top`` to ``0.95 f_nyquist`` [Hz] (damping ratio ``EXTRA_DAMPING``):
+    above the band the fit's poles are few, and a violation there (where the point
+    model is fitted loosely) needs a correction that can act there."""
+    if f_top >= 0.95 * f_nyquist:
+        return poles
+    beta = 2.0 * np.pi * np.geomspace(f_top, 0.95 * f_nyquist, EXTRA_PAIRS)
+    extra = -EXTRA_DAMPING * beta + 1j * beta
+    real, cplx = _split(poles)
+    return _all_poles(real, np.concatenate([cplx, extra]))
+
+
+def _ldp(g: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+    """Least-distance programming: ``min |y|`` subject to ``g y >= h`` (Lawson & Hanson
+    1974, ch. 23): ``u >= 0`` minimising ``|E u - e|``, ``E = [g^T; h^T]``,
+    ``e = (0, .., 0, 1)``; ``y = -r[:n] / r[n]`` with ``r = E u - e``; ``None`` if the
+    constraints are inconsistent (``r = 0``)."""
+    n = g.shape[1]
+    e_mat = np.vstack([g.T, h[None, :]])
+    target = np.zeros(n + 1)
+    target[-1] = 1.0
+    u, _ = scipy.optimize.nnls(e_mat, target, maxiter=50 * max(e_mat.shape))
+    r = e_mat @ u - target
+    if abs(r[-1]) < 1e-12:
+        return None
+    return -r[:n] / r[-1]
+
+
+def _pick(freq: np.ndarray, lam: np.ndarray, threshold: np.ndarray) -> np.ndarray:
+    """Frequencies [Hz] of the violation ``lam > threshold`` to constrain (not where
+    ``threshold`` is 0: 0 Hz and the Nyquist frequency): its local maxima, then evenly
+    spread points of it, at most ``POINTS_PER_ROUND``."""
+    bad = (lam > threshold) & (threshold < 0.0)
+    if not np.any(bad):
+        return np.zeros(0)
+    peak = np.r_[lam[0] >= lam[1], (lam[1:-1] >= lam[:-2]) & (lam[1:-1] >= lam[2:]),
+                 lam[-1] >= lam[-2]]  # fmt: skip
+    maxima = np.flatnonzero(bad & peak)
+    maxima = maxima[np.argsort(lam[maxima])[::-1]][: POINTS_PER_ROUND // 2]
+    spread = np.flatnonzero(bad)
+    spread = spread[:: max(1, spread.size // (POINTS_PER_ROUND - maxima.size))]
+    return freq[np.union1d(maxima, spread)]
+
+
+def enforce(
+    taps: np.ndarray,
+    lead_index: np.ndarray,
+    poles: np.ndarray,
+    dt: float,
+    fit_frequency: np.ndarray,
+    fit_weight: np.ndarray,
+    in_band: np.ndarray,
+    peak: float,
+    f_low: float = 0.0,
+    iterations: int | None = None,
+) -> tuple[np.ndarray, PassivityReport]:
+    """The kernels ``taps`` (nw, nw, P, L) [m/N] made passive by residue perturbation
+    (module docstring, (2)-(3)).
+
+    ``lead_index`` (nw, nw) int: the lead each wheel pair reads (pairs with equal index
+    share a kernel and its correction); ``poles`` [rad/s] the fit's; ``fit_frequency``
+    [Hz] and ``fit_weight`` (nf, P) the fit grid and its least-squares weights (the cost
+    of the change), ``in_band`` its analysis-band mask; ``peak`` [m/N] the point
+    receptance's in-band peak (the scale of the margin and the reports); ``f_low`` [Hz]
+    the frequency below which passivity is not enforced (moving kernels: the moving
+    frame's non-reciprocal quasi-static part, the drag of the moving loads, is physical
+    and not passive; the violation left there is reported). Returns the
+    corrected kernels (a copy) and the :class:`PassivityReport`; ``report.passive``
+    false when ``iterations`` (default ``ITERATIONS``) rounds did not reach it."""
+    iterations = ITERATIONS if iterations is None else iterations
+    start = time.process_time()
+    poles = correction_poles(poles, fit_frequency[in_band][-1], 0.5 / dt)
+    taps = np.array(taps, dtype=float)
+    nw, _, n_pos, n_taps = taps.shape
+    n_lead = int(lead_index.max()) + 1
+    count = np.bincount(lead_index.ravel(), minlength=n_lead).astype(float)
+    margin, tol = MARGIN * peak, TOLERANCE * peak
+    dense, lam_all = largest_eigenvalue(taps, dt)
+    sin = np.sin(2.0 * np.pi * dense * dt)
+    sin[(np.abs(sin) < 1e-12) | (dense < f_low)] = 0.0
+    above = dense >= f_low
+    lam = lam_all * above[:, None]
+    before = float(lam.max()) / peak
+    worst_f = float(dense[np.unravel_index(np.argmax(lam), lam.shape)[0]])
+    phi_fit = truncated_basis(fit_frequency, poles, dt, n_taps)  # (nf, n)
+    n = phi_fit.shape[1]
+    # the cost: the change on the fit grid and on the dense grid (between the fit's
+    # points and above the band, where a correction must not grow unseen), weighted as
+    # the fit is (interpolated onto the dense grid)
+    phi_dense = truncated_basis(dense, poles, dt, n_taps)
+    factors = [_cost_factor(np.concatenate([phi_fit, phi_dense]),
+                            np.concatenate([fit_weight[:, p], np.interp(dense, fit_frequency,
+                                                                        fit_weight[:, p])]))
+               for p in range(n_pos)]  # fmt: skip
+    total = np.zeros((n_pos, n_lead, n))  # accumulated coefficients per position and lead
+    points: list[np.ndarray] = [np.zeros(0) for _ in range(n_pos)]
+    rounds, feasible = 0, True
+    while float(lam.max()) > tol and rounds < iterations and feasible:
+        rounds += 1
+        for p in range(n_pos):
+            new = _pick(dense, lam[:, p], -margin * sin)
+            if new.size == 0 and points[p].size == 0:
+                continue
+            points[p] = np.union1d(points[p], new)
+            coef = _round(taps[..., p, :], lead_index, count, points[p], poles, dt,
+                          factors[p], margin)  # fmt: skip
+            if coef is None:  # inconsistent constraints: no correction of this form
+                feasible = False
+                break
+            total[p] += coef
+            delta = correction_taps(coef.T, poles, dt, n_taps)  # (L, n_lead)
+            taps[:, :, p, :] += delta.T[lead_index]
+        dense, lam_all = largest_eigenvalue(taps, dt)
+        lam = lam_all * above[:, None]
+    change = np.abs(np.einsum("fn,pln->fpl", phi_fit[in_band], total))
+    report = PassivityReport(
+        before=before, after=float(lam.max()) / peak, worst_frequency=worst_f,
+        change=float(change.max()) / peak if change.size else 0.0, iterations=rounds,
+        cpu_s=time.process_time() - start, passive=bool(lam.max() <= tol),
+        low=float(max(lam_all[~above].max(initial=0.0), 0.0)) / peak, f_low=f_low,
+    )  # fmt: skip
+    return taps, report
+
+
+def _cost_factor(phi: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The triangle ``R`` and column scales ``c`` of the weighted basis ``W Phi`` (real
+    and imaginary rows): the cost ``|W Phi x|^2 = |R (x c)|^2``; a ridge of
+    ``RIDGE`` of its largest entry keeps nearly collinear poles' directions bounded."""
+    a = weight[:, None] * phi
+    a = np.concatenate([a.real, a.imag], axis=0)
+    scale = np.linalg.norm(a, axis=0)
+    scale[scale == 0.0] = 1.0
+    r = scipy.linalg.qr(a / scale, mode="r")[0][: a.shape[1]]
+    r = scipy.linalg.qr(np.vstack([r, RIDGE * np.eye(r.shape[1])]), mode="r")[0][: a.shape[1]]
+    return r, scale
+
+
+def _round(taps_p, lead_index, count, frequency, poles, dt, factor, margin):
+    """One linearised correction at one kernel position: coefficients (n_lead, n) of
+    (2) minimising the weighted change (``factor`` of :func:`_cost_factor`) subject to
+    (3) at ``frequency`` [Hz] (every eigenvalue above ``-2 margin`` there, and the
+    largest); ``None`` if infeasible."""
+    nw, _, n_taps = taps_p.shape
+    n_lead = count.size
+    h = kernel_transform(taps_p[:, :, None, :], frequency, dt)[..., 0]  # (nc, nw, nw)
+    lam, vec = hermitian_eigen(h)
+    basis = truncated_basis(frequency, poles, dt, n_taps)  # (nc, n)
+    n = basis.shape[1]
+    r, scale = factor
+    sin = np.sin(2.0 * np.pi * frequency * dt)
+    goal = margin * sin  # lambda_k <= -goal: Y_h >= margin sin^2 (1)
+    keep = (lam > -2.0 * goal[:, None]) | (np.arange(nw) == nw - 1)[None, :]
+    c_idx, k_idx = np.nonzero(keep)
+    v = vec[c_idx, :, k_idx]  # (m, nw) the constrained eigenvectors
+    outer = np.conj(v)[:, :, None] * v[:, None, :]  # conj(v_i) v_j
+    s = np.zeros((c_idx.size, n_lead), dtype=complex)  # s_l = sum_(ij in l) conj(v_i) v_j
+    for l_ in range(n_lead):
+        s[:, l_] = outer[:, lead_index == l_].sum(axis=1)
+    # -d lambda = -Im(s_l b) x_l >= lambda + goal  (3), in the scaled, factored variables
+    g = -(s[:, :, None] * basis[c_idx][:, None, :]).imag / scale[None, None, :]
+    g = scipy.linalg.solve_triangular(r, g.reshape(-1, n).T, trans="T").T
+    g_all = (g.reshape(c_idx.size, n_lead, n) / np.sqrt(count)[None, :, None]).reshape(
+        c_idx.size, -1
+    )
+    h_all = lam[c_idx, k_idx] + goal[c_idx]
+    norm = np.linalg.norm(g_all, axis=1)
+    norm[norm == 0.0] = 1.0
+    y = _ldp(g_all / norm[:, None], h_all / norm)
+    if y is None:
+        return None
+    y = y.reshape(n_lead, n) / np.sqrt(count)[:, None]
+    return scipy.linalg.solve_triangular(r, y.T).T / scale[None, :]
