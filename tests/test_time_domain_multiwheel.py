@@ -184,3 +184,20 @@ def test_several_wheels_on_a_hysteretic_track_run_on_its_causal_fit():
     assert np.max(np.abs(force - p0)) < 1e-3 * p0
     if s["time_domain.fit_max_error"] > 0.01:
         assert any("Bode" in w and "analysis.damping.model" in w for w in result.warnings)
+
+
+def test_a_matrix_the_enforcement_cannot_make_passive_is_refused(monkeypatch):
+    """When the passivity enforcement does not reach a passive matrix (here: allowed no
+    round) the time domain is refused with a clear error (a ModelInputError, which the
+    chain records as the failed step ``time_domain`` keeping the frequency-domain
+    results, solver.chain.STEP_FAILURES), never run on a matrix that could grow."""
+    from solver.chain import STEP_FAILURES, build_track
+    from solver.errors import ModelInputError
+    from solver.time_domain import passivity as pv
+
+    sc = _scenario("metro_slab_steel_wheel", "causal", duration="0.05 s", speed="2 m/s")
+    monkeypatch.setattr(pv, "ITERATIONS", 0)
+    with pytest.raises(ModelInputError, match="not passive") as err:
+        prepare(sc, build_track(sc), _vehicle(sc))
+    assert "frequency-domain results stand" in str(err.value)
+    assert isinstance(err.value, STEP_FAILURES)

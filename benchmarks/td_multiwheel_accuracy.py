@@ -1,0 +1,92 @@
+"""Time domain against frequency domain, one and four wheels, on a shared track with loss
+factors (issue 11): linear contact, five roughness lines at once (20 Hz-2 kHz, 10 nm),
+the steady force of every wheel against railvib's frequency domain (track in the moving
+frame, ``solver.track.moving.moving_matrix``); prints the error per line [%], the fit
+error, the passivity enforcement's figures and the CPU seconds of the set-up.
+
+    .venv/bin/python benchmarks/td_multiwheel_accuracy.py metro_slab_steel_wheel causal \
+        [--speed "2 m/s"] [--one]
+
+``--one``: one 600 kg wheelset (75 kN) instead of the scenario's vehicle.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+LINES = (20.0, 63.0, 200.0, 630.0, 2000.0)
+
+
+def main() -> None:
+    from app import schema
+    from solver.chain import build_track
+    from solver.time_domain.loop import run_fast
+    from solver.time_domain.simulate import excitation, prepare
+    from solver.vehicle import build_vehicle
+    from tests.test_time_domain_causal_track import _Masses
+    from tests.test_time_domain_doubles import sinusoid
+    from tests.test_time_domain_multiwheel import _amplitudes, _frequency_domain
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scenario")
+    ap.add_argument("damping", choices=["causal", "hysteretic"])
+    ap.add_argument("--speed")
+    ap.add_argument("--one", action="store_true")
+    args = ap.parse_args()
+    doc = json.loads((ROOT.parent / "shared" / "scenarios" / f"{args.scenario}.json").read_text())
+    doc["analysis"]["damping"] = {"model": args.damping}
+    doc["analysis"]["time_domain"] = {"enabled": True, "duration": "0.6 s",
+                                      "sample_rate": "20 kHz", "contact": "linear"}  # fmt: skip
+    doc["analysis"]["frequency"] = {"min": "10 Hz", "max": "2500 Hz", "step": "2 Hz"}
+    doc.pop("ground", None)
+    if args.speed:
+        doc["speed"] = args.speed
+    sc = schema.solver_scenario(schema.validate(doc).to_si())
+    track = build_track(sc)
+    if args.one:
+        vehicle = _Masses([0.0])
+    elif sc.vehicle.model == "half_car":
+        vehicle = build_vehicle(sc.vehicle)
+    else:
+        vehicle = _Masses([0.0, 2.5, 12.0, 14.5])
+    t0 = time.process_time()
+    prep = prepare(sc, track, vehicle)
+    cpu = time.process_time() - t0
+    fit, rep = prep.fit, prep.passivity
+    print(f"{args.scenario} {args.damping} {sc.speed:.3g} m/s, {len(vehicle.wheel_offsets)} "
+          f"wheel(s): set-up {cpu:.1f} s CPU, fit error {100 * fit.error:.2f} % "
+          f"({fit.point.n_poles} poles), {prep.family.taps.shape[-1]} taps")  # fmt: skip
+    if rep is not None:
+        print(f"  passivity: violation {rep.before:.2g} -> {rep.after:.2g} (below the band, "
+              f"left: {rep.low:.2g}), change {100 * rep.change:.3f} %, {rep.iterations} "
+              f"rounds, {rep.cpu_s:.1f} s CPU")  # fmt: skip
+    amp = 1e-8
+    lines = tuple(sinusoid(sc.speed / f, amp) for f in LINES)
+    sc2 = dataclasses.replace(sc, excitation=dataclasses.replace(sc.excitation, roughness=lines))
+    r, _ = excitation(sc2, prep.x, 0.0)
+    rest = prep.problem.wheel_rest + prep.problem.roughness[:, 0] - r[:, 0]
+    hist = run_fast(dataclasses.replace(prep.problem, roughness=r, wheel_rest=rest))
+    fs = 1.0 / prep.dt
+    got = np.array([_amplitudes(hist.force[i], fs, np.array(LINES), 0.25)
+                    for i in range(hist.force.shape[0])]).T  # fmt: skip
+    import tests.test_time_domain_multiwheel as mw
+
+    mw.LINES = np.array(LINES)
+    want = _frequency_domain(sc, track, vehicle, prep.x[:, 0], amp)
+    for k, f0 in enumerate(LINES):
+        err = 100 * np.abs(got[k] / want[k] - 1.0)
+        print(f"  {f0:6.0f} Hz: TD vs FD " + " ".join(f"{e:6.2f}" for e in err) + " %")
+
+
+if __name__ == "__main__":
+    main()
