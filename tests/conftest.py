@@ -157,10 +157,13 @@ def expected_cpu_s(item) -> float:
 
 
 def _xdist_scope(item) -> str:
-    mark = item.get_closest_marker("xdist_group")
-    if mark is None:
-        return item.nodeid
-    return mark.args[0] if mark.args else mark.kwargs.get("name", "default")
+    """The work unit of ``item`` as pytest-xdist names it (``xdist.remote``: the sorted
+    names of all its ``xdist_group`` marks joined by "_", else the test itself)."""
+    names = {
+        str(mark.args[0] if mark.args else mark.kwargs.get("name", "default"))
+        for mark in item.iter_markers("xdist_group")
+    }
+    return "_".join(sorted(names)) if names else item.nodeid
 
 
 @pytest.hookimpl(trylast=True)

@@ -18,6 +18,27 @@ ROOT = Path(__file__).resolve().parents[1]
 GATE_PATH = Path(__file__).resolve().parent / "service_gate"
 
 
+def light_scenario(seed: int | None = None) -> dict:
+    """The job of the service tests: ``ballasted_two_layer_continuous`` (both domains, its
+    15 series) with the pads and the ballast damped by viscous dampers (28 and 160 kN s/m:
+    ``eta k / w`` at 500 and 100 Hz) instead of loss factors. The tests of the service
+    check how a job travels (queue, claim, kill, requeue, store), not its physics (every
+    shared scenario as written runs through the service in
+    ``test_every_shared_scenario_succeeds_through_the_service``): the time domain's causal
+    fit of the hysteretic original iterates without converging (28 % misfit, warned),
+    5.7 s of CPU per job, the viscous track fits at once, 0.85 s (measured in one
+    process, load 6). ``seed``: a random seed of its own, so that the job is computed,
+    not found identical to an earlier one (issue 16)."""
+    from tests.conftest import load_raw
+
+    doc = load_raw("ballasted_two_layer_continuous")
+    doc["track"]["pad"] = {"stiffness": "350 MN/m", "damping": "28 kN*s/m"}
+    doc["track"]["ballast"] = {"stiffness": "100 MN/m", "damping": "160 kN*s/m"}
+    if seed is not None:
+        doc["excitation"]["random_seed"] = seed
+    return doc
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -110,13 +131,22 @@ class Service:
         return httpx.Client(base_url=self.url, timeout=30)
 
 
+#: polls of :func:`wait_for`: the first after FIRST_POLL_S, each next one GROWTH times later,
+#: at most MAX_POLL_S apart. A status request costs the service's API ~5-10 ms of CPU: a
+#: fixed 0.1 s poll of a 100 s scenario cost ~10 s of CPU, the backoff ~0.5 s, while a job
+#: that ends within a second is still seen within ~0.1 s of its end.
+FIRST_POLL_S, GROWTH, MAX_POLL_S = 0.05, 1.25, 1.0
+
+
 def wait_for(client: httpx.Client, job_id: str, timeout: float = 240.0, until=None) -> dict:
     """Poll a job until ``until(job)`` (default: a terminal status)."""
     until = until or (lambda j: j["status"] in ("succeeded", "failed", "cancelled"))
     deadline = time.monotonic() + timeout
+    pause = FIRST_POLL_S
     while time.monotonic() < deadline:
         job = client.get(f"/v1/jobs/{job_id}").json()
         if until(job):
             return job
-        time.sleep(0.1)
+        time.sleep(pause)
+        pause = min(pause * GROWTH, MAX_POLL_S)
     raise TimeoutError(f"job {job_id} still {job['status']} after {timeout} s")

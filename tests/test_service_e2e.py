@@ -5,7 +5,10 @@ Includes the crash test of issue 2: SIGKILL of the worker process in the middle 
 the job must still end ``succeeded`` with exactly one set of results. The jobs that are
 killed or cancelled while running are held at the start of their computation by the
 test gate (``Service.held``) instead of being long scenarios: they are certainly running
-when the signal or the cancel comes, and cost no CPU meanwhile.
+when the signal or the cancel comes, and cost no CPU meanwhile. The jobs of the tests of
+the service itself are :func:`tests.service.light_scenario` (both domains, every series
+of the two-layer scenario, a viscous track: 0.85 s of CPU instead of 5.7 s); the shared
+scenarios as written run in ``test_every_shared_scenario_succeeds_through_the_service``.
 """
 
 from __future__ import annotations
@@ -20,17 +23,13 @@ import numpy as np
 import pytest
 
 from tests.conftest import load_raw
-from tests.service import Service, wait_for
-
-FAST = "ballasted_two_layer_continuous"
+from tests.service import Service, light_scenario, wait_for
 
 
-def fresh(name: str) -> dict:
-    """A shared scenario with a seed of its own: identical scenarios are computed once
+def fresh() -> dict:
+    """The light job with a seed of its own: identical scenarios are computed once
     (issue 16), and these tests need a job that really runs."""
-    doc = load_raw(name)
-    doc["excitation"]["random_seed"] = uuid.uuid4().int % 2**31
-    return doc
+    return light_scenario(seed=uuid.uuid4().int % 2**31)
 
 
 pytestmark = [pytest.mark.service, pytest.mark.slow]
@@ -72,7 +71,7 @@ def test_job_runs_to_succeeded_with_result_and_series(service):
     with service.client() as c:
         health = c.get("/health").json()
         assert health["checks"] == {"database": "ok", "broker": "ok", "workers": "ok"}
-        r = c.post("/v1/jobs", json=load_raw(FAST))
+        r = c.post("/v1/jobs", json=fresh())
         assert r.status_code == 202
         job = wait_for(c, r.json()["id"])
         assert job["status"] == "succeeded", job.get("error")
@@ -93,7 +92,7 @@ def test_job_runs_to_succeeded_with_result_and_series(service):
 
 def test_worker_killed_mid_job_still_succeeds_once(service):
     with service.client() as c, service.held():
-        job_id = c.post("/v1/jobs", json=fresh(FAST)).json()["id"]
+        job_id = c.post("/v1/jobs", json=fresh()).json()["id"]
         job = wait_for(c, job_id, until=lambda j: j["status"] == "running" and j["worker"])
         pid = int(job["worker"].rsplit(":", 1)[1])
         os.kill(pid, signal.SIGKILL)
@@ -108,7 +107,7 @@ def test_worker_killed_mid_job_still_succeeds_once(service):
 def test_cancel_a_queued_or_running_job(service):
     with service.client() as c:
         with service.held():
-            job_id = c.post("/v1/jobs", json=fresh(FAST)).json()["id"]
+            job_id = c.post("/v1/jobs", json=fresh()).json()["id"]
             r = c.delete(f"/v1/jobs/{job_id}")
             assert r.status_code == 200 and r.json()["status"] == "cancelled"
         # released: a job wrongly claimed after its cancel would now run and end
@@ -122,15 +121,15 @@ def test_a_job_the_broker_lost_is_sent_again_by_the_sweep(service):
     broker restarted without persistence) must still run: the sweep re-sends it."""
     from app.config import Settings
     from app.db import session_scope
+    from app.schema import validate
     from app.storage import create_job
-    from tests.conftest import load_si
 
     url = Settings(**{
         "data_dir": service.env["RAILVIB_DATA_DIR"],
         "database_url": service.env.get("RAILVIB_DATABASE_URL"),
     }).sqlalchemy_url  # fmt: skip
     with session_scope(url) as db:
-        job_id = create_job(db=db, scenario_si=load_si(FAST)).id  # no message sent
+        job_id = create_job(db=db, scenario_si=validate(fresh()).to_si()).id  # no message sent
     with service.client() as c:
         job = wait_for(c, job_id, timeout=120)
         assert job["status"] == "succeeded", job.get("error")
@@ -226,12 +225,12 @@ def test_railvib_submit_waits_with_progress_and_writes_the_result(embedded_servi
     import sys
     from pathlib import Path
 
-    from tests.conftest import SCENARIOS
-
+    src = tmp_path / "light.json"
+    src.write_text(json.dumps(fresh()))
     out = tmp_path / "result.json"
     exe = Path(sys.executable).parent / "railvib"
     r = subprocess.run(
-        [str(exe), "submit", str(SCENARIOS / f"{FAST}.json"), "--url", embedded_service.url,
+        [str(exe), "submit", str(src), "--url", embedded_service.url,
          "--wait", "-o", str(out), "--poll", "0.1"],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
@@ -240,7 +239,7 @@ def test_railvib_submit_waits_with_progress_and_writes_the_result(embedded_servi
     doc = json.loads(out.read_text())
     assert doc["schema_version"] == 1 and doc["series"]
     bad = tmp_path / "bad.json"
-    raw = load_raw(FAST)
+    raw = light_scenario()
     raw["speed"] = "-3 km/h"
     bad.write_text(json.dumps(raw))
     r = subprocess.run([str(exe), "submit", str(bad), "--url", embedded_service.url],

@@ -15,8 +15,7 @@ import time
 
 import pytest
 
-from tests.conftest import load_raw
-from tests.service import Service, wait_for
+from tests.service import Service, light_scenario, wait_for
 
 #: what the worker writes when serve stops it (Celery's warm shutdown)
 DRAINING = "Warm shutdown"
@@ -24,7 +23,7 @@ DRAINING = "Warm shutdown"
 
 def _doc() -> dict:
     """A short scenario (its running time comes from the gate, not from the solver)."""
-    doc = load_raw("ballasted_two_layer_continuous")
+    doc = light_scenario()
     doc["analysis"]["time_domain"] = {"enabled": False}
     return doc
 
@@ -116,7 +115,7 @@ def test_sigterm_lets_the_running_job_finish(tmp_path):
     svc = Service(tmp_path, {"RAILVIB_DRAIN_TIMEOUT_S": "120"}).start()
     svc.hold()
     with svc.client() as c:
-        job_id = c.post("/v1/jobs", json=load_raw("ballasted_two_layer_continuous")).json()["id"]
+        job_id = c.post("/v1/jobs", json=light_scenario()).json()["id"]
         wait_for(c, job_id, until=lambda j: j["status"] == "running")
     os.kill(svc.proc.pid, signal.SIGTERM)
     _wait(lambda: DRAINING in svc.read_log(), 60, "serve did not stop its worker")

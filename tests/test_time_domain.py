@@ -104,6 +104,7 @@ def test_static_equilibrium_deflection():
     np.testing.assert_allclose(result.series[0].values, P0, rtol=1e-9)
 
 
+@pytest.mark.slow(cpu_s=3.9)
 def test_static_equilibrium_on_discrete_supports():
     """Standing wheel midway between two sleepers (x = 0.3 m; the leading wheel starts at
     a sleeper, so the run starts 0.3 m on): the static deflection is the discrete track's
@@ -164,6 +165,13 @@ def discrete_run():
     return sc, track, vehicle, prepare(sc, track, vehicle)
 
 
+#: the tests that read ``discrete_run`` (7.7 s of CPU to prepare) run in one xdist
+#: worker: each worker that ran one of them prepared it again
+reads_discrete_run = pytest.mark.xdist_group("test_time_domain.discrete_run")
+
+
+@reads_discrete_run
+@pytest.mark.slow(cpu_s=7.7)  # the fixture's CPU: the group's scheduling weight
 def test_sleeper_passing_frequency_in_force(discrete_run):
     """A smooth wheel on discrete supports: the force spectrum shows the sleeper-passing
     frequency ``v / a`` = 50 Hz and its harmonic (parametric excitation; Grassie et al.
@@ -183,6 +191,7 @@ def test_sleeper_passing_frequency_in_force(discrete_run):
         assert 20.0 * np.log10(line / between) > 20.0
 
 
+@reads_discrete_run
 def test_fast_loop_equals_direct_convolution(discrete_run):
     """The partitioned-FFT loop and the plain direct convolution (O(N L)) agree to 1e-6
     relative on a discretely supported track with a flat that makes the wheel lose

@@ -40,12 +40,19 @@ def runs():
     return {c: run(_scenario(c)) for c in ("hertz", "norm")}
 
 
+#: the tests that read ``runs`` (9.3 s of CPU) run in one xdist worker: each worker that
+#: ran one of them computed the module fixture again
+reads_runs = pytest.mark.xdist_group("test_time_domain_norm.runs")
+
+
 def _dynamic_rms(result, p0=75e3):
     f = result.get("contact_force.time").values
     steady = f[f.size // 3 :]  # past the start-up transient
     return float(np.std(steady - p0))
 
 
+@reads_runs
+@pytest.mark.slow(cpu_s=9.3)  # the fixture's CPU: the group's scheduling weight
 def test_norm_over_hertz_is_the_contact_filter(runs):
     a = runs["norm"].summary["norm_hertz_semi_axes_m"][0]
     h = abs(float(amplitude_filter(2 * np.pi / WAVELENGTH, a)))
@@ -54,6 +61,7 @@ def test_norm_over_hertz_is_the_contact_filter(runs):
     assert runs["norm"].summary["norm_steps_at_grid_edge"] == 0
 
 
+@reads_runs
 def test_norm_result_carries_the_roughness_used(runs):
     lines = runs["norm"].get("roughness.lines.time")
     assert lines.values.shape[1] == 10  # the default 10 elements across, correlated
@@ -61,6 +69,7 @@ def test_norm_result_carries_the_roughness_used(runs):
     assert np.max(np.abs(point)) == pytest.approx(20e-6, rel=1e-3)
 
 
+@pytest.mark.slow(cpu_s=7.2)
 def test_frequency_domain_contact_filter_lowers_the_force_by_the_filter():
     plain = run(_scenario("hertz", roughness=True)).get("contact_force.third_octave")
     filt_run = run(_scenario("hertz", contact_filter=True))
@@ -71,6 +80,7 @@ def test_frequency_domain_contact_filter_lowers_the_force_by_the_filter():
     assert filt.values[band] - plain.values[band] == pytest.approx(h_db, abs=0.05)
 
 
+@pytest.mark.slow(cpu_s=4.0)
 def test_smooth_norm_rests_on_the_static_load():
     result = run(_scenario("norm", roughness=False))
     f = result.get("contact_force.time").values
@@ -80,5 +90,6 @@ def test_smooth_norm_rests_on_the_static_load():
     assert daf == pytest.approx(1.0, abs=1e-6)
 
 
+@reads_runs
 def test_corrugation_amplifies_the_rail_displacement(runs):
     assert runs["hertz"].summary["rail_displacement_dynamic_amplification_factor"] > 1.001

@@ -6,7 +6,9 @@ suite fast the runs use 25 kHz sampling and a 10 m run (three impacts, the first
 3 m) instead of 50 kHz and 30 m; at 50 kHz the peak force of the 2 mm flat on ballast
 differs by 0.3 % (572.1 vs 570.2 kN, 9 m runs), which changes none of the trends.
 The kernels (one per track and speed) are built once per module and the flat depth is
-varied on the same prepared run.
+varied on the same prepared run; the module's tests run in one xdist worker, so that
+they are built once per test run (each worker built them again: the slab track's alone
+cost ~16 s of CPU in each).
 """
 
 from __future__ import annotations
@@ -25,6 +27,10 @@ from solver.time_domain.loop import run_fast  # noqa: E402
 from solver.time_domain.simulate import excitation, prepare  # noqa: E402
 from solver.track import build_track  # noqa: E402
 from solver.vehicle import build_vehicle  # noqa: E402
+
+# one xdist worker (the prepared runs below are shared); 26 s of CPU for the module's
+# nine tests in one process (load ~5), for the scheduling of the costliest first
+pytestmark = [pytest.mark.xdist_group("test_time_domain_scenarios"), pytest.mark.slow(cpu_s=2.9)]
 
 FS = 25e3
 RUN = 10.0  # [m]

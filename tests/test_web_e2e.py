@@ -38,9 +38,11 @@ EXAMPLE = "metro_slab_steel_wheel"
 RECEPTANCES = ("wheel.receptance", "track.receptance", "slab.receptance")
 OPEN = ("queued", "running")
 
-sync_api = pytest.importorskip("playwright.sync_api", reason="Playwright is not installed")
+# the browser first: without it the module is skipped before Playwright is imported
+# (~0.4 s of CPU in every pytest process that collects it)
 if not Path(CHROMIUM).is_file() and shutil.which("chromium") is None:
     pytest.skip(f"no browser: {CHROMIUM} is not installed", allow_module_level=True)
+sync_api = pytest.importorskip("playwright.sync_api", reason="Playwright is not installed")
 
 
 @pytest.fixture(scope="module")
