@@ -168,13 +168,15 @@ def checker():
     return module
 
 
-#: CPU of each shared scenario [s] (solver.chain.run in one process, warm numba cache, on
-#: main fd20f64 at load 3-5; the service adds a few seconds), for scheduling only: the
-#: costliest start first (tests/conftest.py)
+#: CPU of each shared scenario's test [s], for scheduling only: the costliest start first
+#: (tests/conftest.py). Measured in `make test` on main 47da463 (session 6, quiet, numba
+#: cache empty: /work/notes/baseline_suite.txt); the tram scenarios cost 40.6 and 33.1 s
+#: in one process on fd20f64, before the time domain ran on their own track
 SCENARIO_CPU_S = {
-    "tram_slab_stiff_ground_stiff_pad": 45.0,  # 40.6 s
-    "tram_slab_soft_ground": 36.0,  # 33.1 s
-    "slab_track_flat_300kmh": 20.0,  # 17.0 s
+    "tram_slab_stiff_ground_stiff_pad": 103.5,
+    "tram_slab_soft_ground": 96.7,
+    "slab_track_flat_300kmh": 24.7,
+    "ballasted_flat_300kmh": 15.6,
 }
 
 
