@@ -224,36 +224,55 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
             break
         check = make_model(d_next, probe)
         values_next = outputs(check, f, x0, points, exact=True)
-        by_band = _by_band(values, values_next, members)
-        per_output = {k: float(v.max()) for k, v in by_band.items()}
-        worst = max(per_output, key=lambda k: per_output[k])
-        delta = per_output[worst]
-        record = {
-            "change": delta,
-            "per_output": per_output,
-            "worst": worst,
-            "worst_band": int(np.argmax(by_band[worst])),
-            "by_band": np.max(np.stack(list(by_band.values())), axis=0),
-            "factor": r2 / (r2 - 1.0),
-            "modes_checked": int(check.modes.count),
-            "modes_pair": (int(model.modes.count), int(check.modes.count)),
-            "modes": int(model.modes.count),
-            "k_modes": float(model.modes.wavenumber_limit),
-        }
-        record["estimate"] = delta * record["factor"]
+        record = _record(model, check, _by_band(values, values_next, members), r2)
         if record["estimate"] <= THRESHOLD_DB or refinements >= MAX_REFINEMENTS:
             break
         # adopt the finer level (built for the check): the same pair estimates its error
         model, values, d = check, values_next, d_next
         refinements += 1
-        record["factor"] = 1.0 / (r2 - 1.0)
-        record["estimate"] = delta * record["factor"]
-        record["modes"], record["k_modes"] = (
-            int(model.modes.count),
-            float(model.modes.wavenumber_limit),
-        )
+        _adopted(record, model, r2)
         if record["estimate"] <= THRESHOLD_DB:
             break
+    summary, found = _summary(record, refinements, f, band_idx, members, names, model, points)
+    model.convergence = summary
+    model.warnings = list(getattr(model, "warnings", [])) + warnings + found
+    return model
+
+
+def _record(model, check, by_band: dict[str, np.ndarray], r2: float) -> dict[str, Any]:
+    """What one refinement step found: the change of each output [dB] (its worst band),
+    the worst output, and the Richardson factor that turns the change into the coarse
+    level's error estimate (``r2 / (r2 - 1)``, ``r2`` the step's error ratio)."""
+    per_output = {k: float(v.max()) for k, v in by_band.items()}
+    worst = max(per_output, key=lambda k: per_output[k])
+    record: dict[str, Any] = {
+        "change": per_output[worst],
+        "per_output": per_output,
+        "worst": worst,
+        "worst_band": int(np.argmax(by_band[worst])),
+        "by_band": np.max(np.stack(list(by_band.values())), axis=0),
+        "factor": r2 / (r2 - 1.0),
+        "modes_checked": int(check.modes.count),
+        "modes_pair": (int(model.modes.count), int(check.modes.count)),
+        "modes": int(model.modes.count),
+        "k_modes": float(model.modes.wavenumber_limit),
+    }
+    record["estimate"] = record["change"] * record["factor"]
+    return record
+
+
+def _adopted(record: dict[str, Any], model, r2: float) -> None:
+    """``record`` once the finer level of its pair is adopted: the same change estimates
+    the finer level's error by ``1 / (r2 - 1)``."""
+    record["factor"] = 1.0 / (r2 - 1.0)
+    record["estimate"] = record["change"] * record["factor"]
+    record["modes"] = int(model.modes.count)
+    record["k_modes"] = float(model.modes.wavenumber_limit)
+
+
+def _summary(record, refinements, f, band_idx, members, names, model, points):
+    """The summary keys ``slab.convergence_*`` and the warnings of what was found."""
+    warnings: list[str] = []
     label = {f"receiver[{j}]": f"receiver.{n}" for j, n in enumerate(names)}
     summary: dict[str, Any] = {
         "slab.convergence_refinements": refinements,
@@ -293,9 +312,7 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
             summary["slab.convergence_vouched_up_to_Hz"] = vouched if vouched else 0.0
             warnings.append(_warning(record, label, band_idx, f, members, refinements, vouched,
                                      model, points))  # fmt: skip
-    model.convergence = summary
-    model.warnings = list(getattr(model, "warnings", [])) + warnings
-    return model
+    return summary, warnings
 
 
 #: ``summary.slab.convergence_metric``

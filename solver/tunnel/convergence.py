@@ -188,6 +188,15 @@ def converge(
         track,
         values,
     )
+    summary, warnings = _summary(f, n_modes, ring, ring_steps, refine, quad, quad_steps)
+    track.convergence = summary
+    track.warnings = list(getattr(track, "warnings", [])) + warnings
+    return track
+
+
+def _summary(f, n_modes, ring, ring_steps, refine, quad, quad_steps):
+    """The summary keys ``tunnel.convergence_*`` and the warnings of the ring-mode check
+    (``ring``, at ``n_modes``) and the quadrature check (``quad``, at ``refine``)."""
     warnings: list[str] = []
     summary: dict[str, Any] = {
         "tunnel.convergence_check_frequencies_Hz": ", ".join(f"{x:g}" for x in f),
@@ -235,6 +244,4 @@ def converge(
             "tunnel.convergence_error_estimate_dB": rec["estimate"],
             "tunnel.convergence_worst_output": f"{rec['worst']} ({key})",
         }
-    track.convergence = summary
-    track.warnings = list(getattr(track, "warnings", [])) + warnings
-    return track
+    return summary, warnings

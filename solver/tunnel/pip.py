@@ -55,6 +55,51 @@ def _inv3(m):  # pragma: no cover - compiled
     return out
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _cavity_matrices(
+    u, t, dur, dut, dux, n, al, be, ix, row_a, row_b, r, mu, lam, k_p2
+):  # pragma: no cover - compiled
+    """Fill ``u`` and ``t`` (3, 3): the soil's displacement and traction per unit wave
+    potential amplitude at the cavity wall ``a = r`` for ring mode ``n``
+    (:func:`cavity.displacement_traction_matrices`; every ``K_n`` ratio is 1 there),
+    ``row_a``, ``row_b`` the scaled ``K_n`` of ``alpha r``, ``beta r``; ``dur``, ``dut``,
+    ``dux`` (3,) scratch for the displacement derivatives."""
+    fn = float(n)
+    za = al * r
+    zb = be * r
+    nm = n - 1 if n >= 1 else 1
+    ka = 1.0 + 0.0j
+    kb = 1.0 + 0.0j
+    dka = -0.5 * (row_a[nm] + row_a[n + 1]) / row_a[n]
+    dkb = -0.5 * (row_b[nm] + row_b[n + 1]) / row_b[n]
+    ddka = (1.0 + fn * fn / (za * za)) * ka - dka / za
+    ddkb = (1.0 + fn * fn / (zb * zb)) * kb - dkb / zb
+    nr = fn / r
+    u[0, 0] = al * dka
+    u[0, 1] = nr * kb
+    u[0, 2] = ix * be * dkb
+    u[1, 0] = -nr * ka
+    u[1, 1] = -be * dkb
+    u[1, 2] = -ix * nr * kb
+    u[2, 0] = ix * ka
+    u[2, 1] = 0.0
+    u[2, 2] = -(be * be) * kb
+    dur[0] = al * al * ddka
+    dur[1] = -fn / (r * r) * kb + nr * be * dkb
+    dur[2] = ix * be * be * ddkb
+    dut[0] = fn / (r * r) * ka - nr * al * dka
+    dut[1] = -(be * be) * ddkb
+    dut[2] = ix * fn / (r * r) * kb - ix * nr * be * dkb
+    dux[0] = ix * al * dka
+    dux[1] = 0.0
+    dux[2] = -(be * be * be) * dkb
+    for j in range(3):
+        phi = ka if j == 0 else 0.0
+        t[0, j] = -lam * k_p2 * phi + 2.0 * mu * dur[j]
+        t[1, j] = mu * (-nr * u[0, j] + dut[j] - u[1, j] / r)
+        t[2, j] = mu * (ix * u[0, j] + dux[j])
+
+
 @numba.njit(cache=True, nogil=True)
 def _modes_kernel(
     xi, alpha, beta, tab_a, tab_b, mu, lam, k_p2, r, ratio, coeff, mass, shell, load
@@ -79,45 +124,14 @@ def _modes_kernel(
         x = xi[i]
         al = alpha[i]
         be = beta[i]
-        za = al * r
-        zb = be * r
         ix = 1j * x
         x2 = x * x
         x3 = x2 * x
         x4 = x2 * x2
         for n in range(nn):
-            fn = float(n)
-            nm = n - 1 if n >= 1 else 1
-            ka = 1.0 + 0.0j
-            kb = 1.0 + 0.0j
-            dka = -0.5 * (tab_a[i, nm] + tab_a[i, n + 1]) / tab_a[i, n]
-            dkb = -0.5 * (tab_b[i, nm] + tab_b[i, n + 1]) / tab_b[i, n]
-            ddka = (1.0 + fn * fn / (za * za)) * ka - dka / za
-            ddkb = (1.0 + fn * fn / (zb * zb)) * kb - dkb / zb
-            nr = fn / r
-            u[0, 0] = al * dka
-            u[0, 1] = nr * kb
-            u[0, 2] = ix * be * dkb
-            u[1, 0] = -nr * ka
-            u[1, 1] = -be * dkb
-            u[1, 2] = -ix * nr * kb
-            u[2, 0] = ix * ka
-            u[2, 1] = 0.0
-            u[2, 2] = -(be * be) * kb
-            dur[0] = al * al * ddka
-            dur[1] = -fn / (r * r) * kb + nr * be * dkb
-            dur[2] = ix * be * be * ddkb
-            dut[0] = fn / (r * r) * ka - nr * al * dka
-            dut[1] = -(be * be) * ddkb
-            dut[2] = ix * fn / (r * r) * kb - ix * nr * be * dkb
-            dux[0] = ix * al * dka
-            dux[1] = 0.0
-            dux[2] = -(be * be * be) * dkb
-            for j in range(3):
-                phi = ka if j == 0 else 0.0
-                t[0, j] = -lam * k_p2 * phi + 2.0 * mu * dur[j]
-                t[1, j] = mu * (-nr * u[0, j] + dut[j] - u[1, j] / r)
-                t[2, j] = mu * (ix * u[0, j] + dux[j])
+            _cavity_matrices(
+                u, t, dur, dut, dux, n, al, be, ix, tab_a[i], tab_b[i], r, mu, lam, k_p2
+            )
             ui = _inv3(u)
             for p in range(3):
                 for q in range(3):
