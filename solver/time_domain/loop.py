@@ -33,10 +33,9 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
-import scipy.fft
-import scipy.signal
 
 from solver.contact_norm.stepping import empty_state, norm_contact
+from solver.time_domain.block_fft import FftPlan, fft_plan, irfft_second_half, rfft_padded
 
 HERTZ = 0
 LINEAR = 1
@@ -172,23 +171,29 @@ class Block(NamedTuple):
 
 @numba.njit(cache=True, nogil=True)
 def _solve_contact(a, c, p0, contact, c_h, k_lin, delta0):
-    """Dynamic force [N] for ``delta = a - c F_dyn``, Hertz or linear, and a failure flag."""
+    """Dynamic force [N] for ``delta = a - c F_dyn``, Hertz or linear, and a failure flag.
+
+    Hertz: Newton on ``g(s) = s^2 + c C_H s^3 - target`` in ``s = sqrt(delta)`` (the
+    module docstring's ``G`` with ``delta = s^2``: convex and increasing for ``s > 0``,
+    so Newton from ``s = sqrt(target)``, where ``g > 0``, decreases monotonically to
+    the root; no square root or power per iteration). Stops when the change of
+    ``delta`` (``~2 s ds``) is below ``1e-15 target + 1e-18`` m.
+    """
     if contact == 1:
         return k_lin * (a - delta0) / (1.0 + k_lin * c), 0
     target = a + c * p0
     if target <= 0.0:
         return -p0, 0  # loss of contact: F = 0
-    d = target
+    s = np.sqrt(target)
+    cc = c * c_h
+    tol = 1e-15 * target + 1e-18
     for _ in range(60):
-        root = np.sqrt(d)
-        g = d + c * c_h * d * root - target
-        step = g / (1.0 + 1.5 * c * c_h * root)
-        d -= step
-        if d <= 0.0:
-            d = 0.0
-        if abs(step) <= 1e-15 * target + 1e-18:
-            return c_h * d**1.5 - p0, 0
-    return c_h * d**1.5 - p0, 1
+        s2 = s * s
+        step = (s2 + cc * s2 * s - target) / (2.0 * s + 3.0 * cc * s2)
+        s -= step
+        if abs(step) * 2.0 * s <= tol:
+            return c_h * s * s * s - p0, 0
+    return c_h * s * s * s - p0, 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -290,12 +295,13 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
             last = min(n1 - 1 - n, n_taps - 1)
             base = n - n0
             for i in range(nw):
+                out = ahead[i, base + 1 : base + 1 + last]
                 for j in range(nw):
                     a1, a2 = u1[j, n], u2[j, n]
-                    row1 = taps[i, j, p1[j, n]]
-                    row2 = taps[i, j, p2[j, n]]
-                    for m in range(1, last + 1):
-                        ahead[i, base + m] += a1 * row1[m] + a2 * row2[m]
+                    row1 = taps[i, j, p1[j, n], 1 : 1 + last]
+                    row2 = taps[i, j, p2[j, n], 1 : 1 + last]
+                    for m in range(last):
+                        out[m] += a1 * row1[m] + a2 * row2[m]
     return failures
 
 
@@ -354,6 +360,105 @@ def history_spectrum(spec, ring, c, out):
                         out[i, f] += spec[i, j, p, q, f] * ring[j, p, slot, f]
 
 
+class Delay(NamedTuple):
+    """The frequency-domain delay line of :func:`run_fast`, real and imaginary parts
+    apart (contiguous loops the compiler vectorises): kernel partition spectra
+    ``spec_re``, ``spec_im`` (nw, nw, P, J, B+1); input segment spectra ``ring_re``,
+    ``ring_im`` (nw, P, J, B+1); the known half ``known_re``, ``known_im`` (nw, P, B+1)
+    of the next segment (``S'_c``); the history spectrum ``acc_re``, ``acc_im``
+    (nw, B+1); ``shift`` (B+1,) ``(-1)^f``; the block FFT's tables ``plan``
+    (:mod:`.block_fft`) and its scratch ``work`` (2, B)."""
+
+    spec_re: np.ndarray
+    spec_im: np.ndarray
+    ring_re: np.ndarray
+    ring_im: np.ndarray
+    known_re: np.ndarray
+    known_im: np.ndarray
+    acc_re: np.ndarray
+    acc_im: np.ndarray
+    shift: np.ndarray
+    plan: FftPlan
+    work: np.ndarray
+
+
+@numba.njit(cache=True, nogil=True)
+def delay_line_sum(delay: Delay, c: int) -> None:
+    """``acc[i] = sum_(j, p, q) spec[i, j, p, q] ring[j, p, (c - q) mod J]``: as
+    :func:`history_spectrum`, on the split real and imaginary parts."""
+    spec_re, spec_im = delay.spec_re, delay.spec_im
+    ring_re, ring_im = delay.ring_re, delay.ring_im
+    nw_i, nw_j, n_pos, n_part, n_f = spec_re.shape
+    for i in range(nw_i):
+        acc_re, acc_im = delay.acc_re[i], delay.acc_im[i]
+        acc_re[:] = 0.0
+        acc_im[:] = 0.0
+        for j in range(nw_j):
+            for p in range(n_pos):
+                for q in range(n_part):
+                    slot = (c - q) % n_part
+                    sr, si = spec_re[i, j, p, q], spec_im[i, j, p, q]
+                    rr, ri = ring_re[j, p, slot], ring_im[j, p, slot]
+                    for f in range(n_f):
+                        acc_re[f] += sr[f] * rr[f] - si[f] * ri[f]
+                        acc_im[f] += sr[f] * ri[f] + si[f] * rr[f]
+
+
+@numba.njit(cache=True, nogil=True)
+def run_blocks(c_first, c_last, n_steps, delay: Delay, hist, u_block, ahead, kernels: Kernels,
+               excitation: Excitation, vehicle: VehicleSteps, law: ContactLaw,
+               state: State) -> int:  # fmt: skip
+    """Blocks ``c_first <= c < c_last`` of :func:`run_fast` (block length ``B`` =
+    ``ahead.shape[1]``), compiled: per block the history spectrum, its inverse FFT into
+    ``hist`` (nw, B), the steps (:func:`run_steps`, ``u_block`` (nw, P, B) and ``ahead``
+    (nw, B) zeroed here), then the forward FFT of the block's forces into the delay
+    line. Returns the Newton failures."""
+    ring_re, ring_im, known_re, known_im = (
+        delay.ring_re,
+        delay.ring_im,
+        delay.known_re,
+        delay.known_im,
+    )
+    shift, plan, work = delay.shift, delay.plan, delay.work
+    nw, n_ph, b = u_block.shape
+    n_part = ring_re.shape[2]
+    failures = 0
+    for c in range(c_first, c_last):
+        start = c * b
+        stop = min(start + b, n_steps)
+        slot = c % n_part
+        ring_re[:, :, slot] = known_re
+        ring_im[:, :, slot] = known_im
+        delay_line_sum(delay, c)
+        for i in range(nw):
+            irfft_second_half(delay.acc_re[i], delay.acc_im[i], plan, hist[i], work[0], work[1])
+        u_block[:] = 0.0
+        ahead[:] = 0.0
+        block = Block(start, stop, start, hist, True, u_block, ahead)
+        failures += run_steps(block, kernels, excitation, vehicle, law, state)
+        for j in range(nw):
+            for p in range(n_ph):
+                k_re, k_im = known_re[j, p], known_im[j, p]
+                rfft_padded(u_block[j, p], plan, k_re, k_im, work[0], work[1])
+                r_re, r_im = ring_re[j, p, slot], ring_im[j, p, slot]
+                for f in range(b + 1):
+                    r_re[f] += shift[f] * k_re[f]
+                    r_im[f] += shift[f] * k_im[f]
+    return failures
+
+
+def partition_spectra(taps: np.ndarray, b: int) -> np.ndarray:
+    """``rfft([h_q, 0])`` of each kernel's partitions ``h_q = h[q B : (q + 1) B]``,
+    (nw, nw, P, J, B + 1) complex."""
+    nw, _, n_ph, n_taps = taps.shape
+    n_part = -(-n_taps // b)
+    padded = np.zeros((nw, nw, n_ph, n_part * b))
+    padded[..., :n_taps] = taps
+    return np.ascontiguousarray(
+        np.fft.rfft(padded.reshape(nw, nw, n_ph, n_part, b), n=2 * b, axis=-1)
+    )
+
+
 def run_fast(
     problem: Problem,
     block: int | None = None,
@@ -364,17 +469,50 @@ def run_fast(
     Segment spectra: ``S'_c = rfft([u_(c-1), 0])`` is the known part of the segment ending
     with block ``c``; after the block, ``S_c = S'_c + (-1)^f rfft([u_c, 0])`` (a shift by
     half the segment), and ``rfft([u_c, 0])`` is ``S'_(c+1)``: one forward FFT per block.
+    The blocks run compiled (:func:`run_blocks`), returning to Python only to report
+    progress (about 50 times a run). :func:`run_fast_python` is the same loop with the
+    blocks driven from Python and numpy's FFTs (the form before issue 11's speed-up).
     """
     taps = problem.taps
     nw, _, n_ph, n_taps = taps.shape
     n = problem.n_steps
     b = default_block(n_taps, n_ph) if block is None else int(block)
-    n_part = -(-n_taps // b)
-    padded = np.zeros((nw, nw, n_ph, n_part * b))
-    padded[..., :n_taps] = taps
-    spec = np.ascontiguousarray(
-        scipy.fft.rfft(padded.reshape(nw, nw, n_ph, n_part, b), n=2 * b, axis=-1)
-    )  # (nw, nw, P, J, B+1)
+    spec = partition_spectra(taps, b)
+    n_part = spec.shape[3]
+    delay = Delay(
+        np.ascontiguousarray(spec.real),
+        np.ascontiguousarray(spec.imag),
+        *(np.zeros((nw, n_ph, n_part, b + 1)) for _ in range(2)),
+        *(np.zeros((nw, n_ph, b + 1)) for _ in range(2)),
+        *(np.zeros((nw, b + 1)) for _ in range(2)),
+        (-1.0) ** np.arange(b + 1),
+        fft_plan(b),
+        np.empty((2, b)),
+    )
+    state = _empty(problem)
+    groups = _groups(problem)
+    n_blocks = -(-n // b)
+    chunk = max(1, -(-n_blocks // 50)) if progress is not None else n_blocks
+    hist, ahead = np.zeros((nw, b)), np.zeros((nw, b))
+    u_block = np.zeros((nw, n_ph, b))
+    failures = 0
+    for c in range(0, n_blocks, chunk):
+        failures += run_blocks(c, min(c + chunk, n_blocks), n, delay, hist, u_block, ahead,
+                               *groups, state)  # fmt: skip
+        if progress is not None:
+            progress(c / n_blocks, "time stepping")
+    return Histories(state.force, state.wheel, state.rail, int(failures))
+
+
+def run_fast_python(problem: Problem, block: int | None = None) -> Histories:
+    """:func:`run_fast` with the blocks driven from Python (numpy's FFTs, one compiled
+    :func:`run_steps` call per block): the reference for :func:`run_blocks`."""
+    taps = problem.taps
+    nw, _, n_ph, n_taps = taps.shape
+    n = problem.n_steps
+    b = default_block(n_taps, n_ph) if block is None else int(block)
+    spec = partition_spectra(taps, b)
+    n_part = spec.shape[3]
     ring = np.zeros((nw, n_ph, n_part, b + 1), dtype=complex)
     known_half = np.zeros((nw, n_ph, b + 1), dtype=complex)  # S'_c
     shift = (-1.0) ** np.arange(b + 1)
@@ -382,26 +520,32 @@ def run_fast(
     state = _empty(problem)
     groups = _groups(problem)
     failures = 0
-    n_blocks = -(-n // b)
-    report_every = max(1, n_blocks // 50)
     u_block = np.zeros((nw, n_ph, b))
     ahead = np.zeros((nw, b))
-    for c in range(n_blocks):
+    for c in range(-(-n // b)):
         start = c * b
         stop = min(start + b, n)
         slot = c % n_part
         ring[:, :, slot] = known_half
         history_spectrum(spec, ring, c, acc)
-        hist = scipy.fft.irfft(acc, n=2 * b, axis=-1)[:, b : b + (stop - start)]
+        hist = np.fft.irfft(acc, n=2 * b, axis=-1)[:, b : b + (stop - start)]
         u_block[:] = 0.0
         ahead[:] = 0.0
-        block = Block(start, stop, start, np.ascontiguousarray(hist), True, u_block, ahead)
-        failures += run_steps(block, *groups, state)
-        known_half = scipy.fft.rfft(u_block, n=2 * b, axis=-1)
+        blk = Block(start, stop, start, np.ascontiguousarray(hist), True, u_block, ahead)
+        failures += run_steps(blk, *groups, state)
+        known_half = np.fft.rfft(u_block, n=2 * b, axis=-1)
         ring[:, :, slot] += shift * known_half
-        if progress is not None and c % report_every == 0:
-            progress(c / n_blocks, "time stepping")
     return Histories(state.force, state.wheel, state.rail, int(failures))
+
+
+def _convolve_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Full linear convolution of each row of ``a`` with the same row of ``b`` by FFT
+    (``scipy.signal.fftconvolve(a, b, axes=-1)``, with numpy's FFT: importing
+    ``scipy.signal`` and ``scipy.fft`` costs about 1.5 s of CPU, issue 11)."""
+    n = a.shape[-1] + b.shape[-1] - 1
+    m = 1 << (n - 1).bit_length()
+    spec = np.fft.rfft(a, m, axis=-1) * np.fft.rfft(b, m, axis=-1)
+    return np.fft.irfft(spec, m, axis=-1)[..., :n]
 
 
 def static_rail_displacement(
@@ -424,7 +568,7 @@ def static_rail_displacement(
     out = np.zeros((nw, n))
     for i in range(nw):
         for j in range(nw):
-            full = scipy.signal.fftconvolve(weights_before[j], taps[i, j], axes=-1)
+            full = _convolve_rows(weights_before[j], taps[i, j])
             out[i] += static_loads[j] * full[:, n_taps - 1 : n_taps - 1 + n].sum(axis=0)
             out[i] += static_loads[j] * np.einsum("p,pn->n", correction[i, j], weights_now[j])
     return out

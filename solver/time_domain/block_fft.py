@@ -1,0 +1,169 @@
+"""Compiled real FFTs of the partitioned convolution's blocks (:func:`.loop.run_fast`).
+
+The fast loop transforms, once per block of ``B`` steps, each kernel position's block of
+forces zero-padded to ``2 B`` samples (``rfft([u, 0])``, ``B + 1`` bins) and takes the
+second half of one inverse transform (``irfft(X, 2 B)[B:]``). Done here in compiled code
+the whole block loop runs without returning to Python at every block (the interpreter's
+cost per block was a third of the loop's time at ``B = 512``).
+
+Both are the real FFT of length ``N = 2 B`` through one complex FFT of length ``B``
+(Cooley & Tukey 1965, iterative radix 2 on split real and imaginary arrays): with
+``z[k] = x[2k] + i x[2k+1]`` and ``Z = FFT_B(z)``, the even and odd samples' transforms
+are ``E[k] = (Z[k] + conj Z[B-k]) / 2`` and ``O[k] = (Z[k] - conj Z[B-k]) / (2 i)``, and
+``X[k] = E[k] + W^k O[k]``, ``W = exp(-2 pi i / N)``, ``k = 0..B`` (Brigham, The Fast
+Fourier Transform and its Applications, 1988, §9.3). The inverse undoes the same steps:
+``E[k] = (X[k] + conj X[B-k]) / 2``, ``O[k] = (X[k] - conj X[B-k]) / (2 W^k)``,
+``z = IFFT_B(E + i O)``. The imaginary parts of ``X[0]`` and ``X[B]`` are ignored, as
+``scipy.fft.irfft`` does. Agreement with ``scipy.fft`` is to round-off (~1e-16 of the
+largest value; tests/test_time_domain_block_fft.py).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+
+class FftPlan(NamedTuple):
+    """Tables of the real FFT of length ``2 n``: the bit-reversal permutation ``rev``
+    (n,) of the complex FFT of length ``n``, its twiddles ``tw_re``, ``tw_im`` (n,)
+    (stage of half-length ``h`` at ``h .. 2h - 1``: ``exp(-2 pi i k / 2h)``; ``tw_im_inv``
+    the inverse's, ``-tw_im``), and the
+    real-FFT twiddles ``w_re``, ``w_im`` (n + 1,): ``exp(-2 pi i k / 2n)``."""
+
+    rev: np.ndarray
+    tw_re: np.ndarray
+    tw_im: np.ndarray
+    tw_im_inv: np.ndarray
+    w_re: np.ndarray
+    w_im: np.ndarray
+
+
+def fft_plan(n: int) -> FftPlan:
+    """The :class:`FftPlan` of the real FFT of length ``2 n``, ``n`` a power of 2 (>= 2)."""
+    if n < 2 or n & (n - 1):
+        raise ValueError(f"block length {n} is not a power of 2")
+    bits = n.bit_length() - 1
+    index = np.arange(n)
+    rev = np.zeros(n, dtype=np.int64)
+    for b in range(bits):
+        rev |= ((index >> b) & 1) << (bits - 1 - b)
+    tw = np.ones(n, dtype=complex)
+    h = 1
+    while h < n:
+        tw[h : 2 * h] = np.exp(-1j * np.pi * np.arange(h) / h)
+        h *= 2
+    w = np.exp(-1j * np.pi * np.arange(n + 1) / n)
+    return FftPlan(rev, tw.real.copy(), tw.imag.copy(), -tw.imag, w.real.copy(), w.imag.copy())
+
+
+@numba.njit(cache=True, nogil=True)
+def _cfft(re, im, plan, inverse):
+    """In-place complex FFT of length ``n`` of ``re + i im`` (unscaled; ``inverse``
+    conjugates the twiddles). The two first stages have the twiddles 1 and -i (i for
+    the inverse) and no products; later stages run over contiguous halves."""
+    rev, tw_re = plan.rev, plan.tw_re
+    tw_im = plan.tw_im_inv if inverse else plan.tw_im
+    n = re.size
+    for i in range(n):
+        j = rev[i]
+        if j > i:
+            re[i], re[j] = re[j], re[i]
+            im[i], im[j] = im[j], im[i]
+    for a in range(0, n, 2):
+        tr, ti = re[a + 1], im[a + 1]
+        re[a + 1] = re[a] - tr
+        im[a + 1] = im[a] - ti
+        re[a] += tr
+        im[a] += ti
+    if n >= 4:
+        sign = -1.0 if inverse else 1.0
+        for a in range(0, n, 4):
+            tr, ti = re[a + 2], im[a + 2]
+            re[a + 2] = re[a] - tr
+            im[a + 2] = im[a] - ti
+            re[a] += tr
+            im[a] += ti
+            # w = -i (forward): w (x + i y) = y - i x
+            tr, ti = sign * im[a + 3], -sign * re[a + 3]
+            re[a + 3] = re[a + 1] - tr
+            im[a + 3] = im[a + 1] - ti
+            re[a + 1] += tr
+            im[a + 1] += ti
+    h = 4
+    while h < n:
+        wr = tw_re[h : 2 * h]
+        wi = tw_im[h : 2 * h]
+        for start in range(0, n, 2 * h):
+            ra = re[start : start + h]
+            ia = im[start : start + h]
+            rb = re[start + h : start + 2 * h]
+            ib = im[start + h : start + 2 * h]
+            for k in range(h):
+                tr = wr[k] * rb[k] - wi[k] * ib[k]
+                ti = wr[k] * ib[k] + wi[k] * rb[k]
+                rb[k] = ra[k] - tr
+                ib[k] = ia[k] - ti
+                ra[k] += tr
+                ia[k] += ti
+        h *= 2
+
+
+@numba.njit(cache=True, nogil=True)
+def rfft_padded(x, plan, out_re, out_im, work_re, work_im):
+    """``out_re + i out_im = rfft([x, zeros(n)])`` (n + 1 bins) for real ``x`` (n,).
+
+    ``work_re``, ``work_im`` (n,) scratch."""
+    n = x.size
+    half = n // 2
+    for k in range(half):
+        work_re[k] = x[2 * k]
+        work_im[k] = x[2 * k + 1]
+    for k in range(half, n):
+        work_re[k] = 0.0
+        work_im[k] = 0.0
+    _cfft(work_re, work_im, plan, False)
+    w_re, w_im = plan.w_re, plan.w_im
+    # k = 0 and k = n: Z[0] with itself, X[0] = Re Z + Im Z, X[n] = Re Z - Im Z
+    out_re[0] = work_re[0] + work_im[0]
+    out_im[0] = 0.0
+    out_re[n] = work_re[0] - work_im[0]
+    out_im[n] = 0.0
+    for k in range(1, n):
+        zr, zi = work_re[k], work_im[k]
+        cr, ci = work_re[n - k], -work_im[n - k]  # conj Z[n - k]
+        er, ei = 0.5 * (zr + cr), 0.5 * (zi + ci)
+        orr, oi = 0.5 * (zi - ci), -0.5 * (zr - cr)  # O = (Z - conj Z[n-k]) / (2 i)
+        out_re[k] = er + w_re[k] * orr - w_im[k] * oi
+        out_im[k] = ei + w_re[k] * oi + w_im[k] * orr
+
+
+@numba.njit(cache=True, nogil=True)
+def irfft_second_half(spec_re, spec_im, plan, out, work_re, work_im):
+    """``out[:m] = irfft(spec_re + i spec_im, 2 n)[n : n + m]`` for ``n + 1`` bins,
+    ``m = out.size <= n``; ``work_re``, ``work_im`` (n,) scratch."""
+    n = work_re.size
+    w_re, w_im = plan.w_re, plan.w_im
+    # k = 0: X[0] and X[n] real (their imaginary parts ignored)
+    work_re[0] = 0.5 * (spec_re[0] + spec_re[n])
+    work_im[0] = 0.5 * (spec_re[0] - spec_re[n])
+    for k in range(1, n):
+        xr, xi = spec_re[k], spec_im[k]
+        cr, ci = spec_re[n - k], -spec_im[n - k]  # conj X[n - k]
+        er, ei = 0.5 * (xr + cr), 0.5 * (xi + ci)
+        dr, di = 0.5 * (xr - cr), 0.5 * (xi - ci)
+        orr = dr * w_re[k] + di * w_im[k]  # O = d / W^k = d conj(W^k)
+        oi = di * w_re[k] - dr * w_im[k]
+        work_re[k] = er - oi  # E + i O
+        work_im[k] = ei + orr
+    _cfft(work_re, work_im, plan, True)
+    scale = 1.0 / n
+    m = out.size
+    h = n // 2
+    for j in range(0, m - 1, 2):  # samples n + j, n + j + 1 = z[n/2 + j/2]
+        out[j] = work_re[h + j // 2] * scale
+        out[j + 1] = work_im[h + j // 2] * scale
+    if m % 2:
+        out[m - 1] = work_re[h + (m - 1) // 2] * scale

@@ -1,0 +1,69 @@
+"""The fast loop's compiled block FFTs (solver.time_domain.block_fft) against scipy.fft."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.fft
+
+from solver.time_domain.block_fft import fft_plan, irfft_second_half, rfft_padded
+
+
+@pytest.mark.parametrize("n", [2, 8, 64, 512])
+def test_padded_rfft_equals_scipy(n):
+    """``rfft([x, 0], 2n)`` to round-off: 1e-13 of the largest bin (measured ~1e-16)."""
+    rng = np.random.default_rng(n)
+    x = rng.standard_normal(n)
+    plan = fft_plan(n)
+    out_re, out_im = np.empty(n + 1), np.empty(n + 1)
+    rfft_padded(x, plan, out_re, out_im, np.empty(n), np.empty(n))
+    want = scipy.fft.rfft(x, n=2 * n)
+    assert np.max(np.abs(out_re + 1j * out_im - want)) < 1e-13 * np.max(np.abs(want))
+
+
+@pytest.mark.parametrize("n", [2, 8, 64, 512])
+@pytest.mark.parametrize("keep", [1.0, 0.3])
+def test_irfft_second_half_equals_scipy(n, keep):
+    """``irfft(X, 2n)[n : n + m]`` to round-off, for any spectrum (the imaginary parts of
+    bins 0 and n ignored, as scipy does) and a partial last block (``m < n``)."""
+    rng = np.random.default_rng(n + 1)
+    spec = rng.standard_normal(n + 1) + 1j * rng.standard_normal(n + 1)
+    m = max(1, int(keep * n))
+    plan = fft_plan(n)
+    out = np.empty(m)
+    irfft_second_half(spec.real.copy(), spec.imag.copy(), plan, out, np.empty(n), np.empty(n))
+    want = scipy.fft.irfft(spec, n=2 * n)[n : n + m]
+    assert np.max(np.abs(out - want)) < 1e-13 * np.max(np.abs(want))
+
+
+def test_plan_needs_a_power_of_two():
+    with pytest.raises(ValueError, match="power of 2"):
+        fft_plan(48)
+
+
+@pytest.mark.parametrize("n", [1001, 1024])
+@pytest.mark.parametrize("window", ["hann", "boxcar"])
+def test_periodogram_equals_scipy(n, window):
+    """solver.bands.periodogram (no scipy.signal import at start-up) is scipy.signal's
+    periodogram (constant detrend, density scaling) to 1e-12, odd and even lengths."""
+    import scipy.signal
+
+    from solver.bands import periodogram
+
+    x = np.random.default_rng(n).standard_normal(n) + 3.0
+    f, p = periodogram(x, 50e3, window)
+    f_ref, p_ref = scipy.signal.periodogram(x, 50e3, window=window, scaling="density")
+    assert np.array_equal(f, f_ref)
+    assert np.max(np.abs(p - p_ref)) < 1e-12 * np.max(p_ref)
+
+
+def test_row_convolution_equals_fftconvolve():
+    """The static state's row convolution is scipy.signal.fftconvolve's to 1e-12."""
+    import scipy.signal
+
+    from solver.time_domain.loop import _convolve_rows
+
+    rng = np.random.default_rng(3)
+    a, b = rng.standard_normal((8, 5000)), rng.standard_normal((8, 2967))
+    want = scipy.signal.fftconvolve(a, b, axes=-1)
+    assert np.max(np.abs(_convolve_rows(a, b) - want)) < 1e-12 * np.max(np.abs(want))
