@@ -110,3 +110,31 @@ def level_dB(power: np.ndarray, reference: float) -> np.ndarray:
     with np.errstate(divide="ignore"):
         out = 10.0 * np.log10(np.asarray(power, dtype=float) / reference**2)
     return np.maximum(out, -300.0)
+
+
+def periodogram(x: np.ndarray, fs: float, window: str = "hann") -> tuple[np.ndarray, np.ndarray]:
+    """One-sided PSD [unit^2/Hz] of the whole record ``x`` (real, 1-D), mean removed:
+    ``scipy.signal.periodogram(x, fs, window, detrend="constant", scaling="density")``
+    without importing ``scipy.signal`` (about 1 s of CPU at start-up, issue 11).
+
+    ``window`` ``"hann"`` (the periodic, DFT-even Hann window that periodogram uses,
+    ``0.5 - 0.5 cos(2 pi n / N)``) or ``"boxcar"``; the density is
+    ``|rfft(w (x - mean x))|^2 / (fs sum w^2)``, doubled except at 0 Hz and, for even
+    ``N``, the Nyquist bin (Welch 1967; scipy's ``_spectral_helper``). Returns
+    ``(frequency [Hz], psd)``. Equals scipy's to round-off (tests/test_bands.py).
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    if window == "hann":
+        w = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(n) / n)
+    elif window == "boxcar":
+        w = np.ones(n)
+    else:
+        raise ValueError(f"window {window!r}: hann or boxcar")
+    spec = np.fft.rfft(w * (x - np.mean(x)))
+    psd = (spec.real**2 + spec.imag**2) / (fs * float(np.sum(w * w)))
+    if n % 2:
+        psd[1:] *= 2.0
+    else:
+        psd[1:-1] *= 2.0
+    return np.fft.rfftfreq(n, 1.0 / fs), psd

@@ -146,11 +146,10 @@ def psd(x: np.ndarray, fs: float, window: str = "hann") -> tuple[np.ndarray, np.
 
     ``window``: ``"hann"`` (default, low leakage) or ``"boxcar"`` (exact for a periodic
     record whose lines fall on the bins). Returns ``(frequency [Hz], psd)``; the density
-    scaling makes the PSD integrate to the mean square [scipy.signal.periodogram].
+    scaling makes the PSD integrate to the mean square (:func:`solver.bands.periodogram`,
+    scipy.signal.periodogram's).
     """
-    return signal.periodogram(
-        np.asarray(x, dtype=float), fs, window=window, detrend="constant", scaling="density"
-    )
+    return bands.periodogram(x, fs, window)
 
 
 def spectral_power(x: np.ndarray, fs: float, index: np.ndarray, window: str = "hann") -> np.ndarray:

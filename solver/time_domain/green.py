@@ -14,12 +14,11 @@ found there measures aliasing and band limitation (:func:`causality_error`).
 from __future__ import annotations
 
 import numpy as np
-import scipy.fft
 
 
 def frequency_grid(dt: float, n_fft: int) -> np.ndarray:
     """Frequencies [Hz] ``k / (n_fft dt)``, ``k = 0..n_fft/2``, for a time step ``dt`` [s]."""
-    return scipy.fft.rfftfreq(n_fft, dt)
+    return np.fft.rfftfreq(n_fft, dt)
 
 
 def impulse_response(receptance: np.ndarray, n_fft: int) -> np.ndarray:
@@ -29,7 +28,7 @@ def impulse_response(receptance: np.ndarray, n_fft: int) -> np.ndarray:
     ``(n_fft,) + receptance.shape[1:]``, times ``m dt`` for ``m < n_fft/2``, negative
     times ``(m - n_fft) dt`` above.
     """
-    return scipy.fft.irfft(receptance, n=n_fft, axis=0)
+    return np.fft.irfft(receptance, n=n_fft, axis=0)
 
 
 def causal_impulse_response(receptance: np.ndarray, n_fft: int) -> np.ndarray:

@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.signal
 
 from solver import bands
 from solver.contact import linear_contact_stiffness, scenario_hertz_constant, static_compression
@@ -641,7 +640,7 @@ def dynamic_force_bands(force: np.ndarray, dt: float, scenario: Scenario) -> Ser
     band level is ``10 log10`` of the mean-square force in the band (``solver.bands``).
     """
     fs = 1.0 / dt
-    freq, psd = scipy.signal.periodogram(force, fs=fs, window="hann", scaling="density")
+    freq, psd = bands.periodogram(force, fs, "hann")
     a = scenario.analysis
     f_lo = max(a.frequency_min, 2.0 * freq[1])
     f_hi = min(a.frequency_max, 0.4 * fs)
