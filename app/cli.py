@@ -76,13 +76,27 @@ def cmd_run(args: argparse.Namespace) -> int:
     except Exception as exc:  # a bug: say so, exit 1 as the contract asks
         print(f"internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_FAILURE
-    text = json.dumps(doc, allow_nan=False)
+    text = result_json(doc)
     if args.output:
-        Path(args.output).write_text(text, encoding="utf-8")
+        Path(args.output).write_bytes(text)
         print(f"wrote {args.output} ({len(doc['series'])} series)", file=sys.stderr)
     else:
-        sys.stdout.write(text + "\n")
+        sys.stdout.write(text.decode("utf-8") + "\n")
     return EXIT_OK
+
+
+def result_json(doc: dict[str, Any]) -> bytes:
+    """The result document as UTF-8 JSON: by orjson when installed (the float formatting
+    of ``json.dumps`` costs ~1-2 us per number: 2-5 s for the 2 x 10^6 numbers of a
+    2 x 10^5-step time-domain run, issue 11; orjson's is ~20x faster and gives the
+    same numbers, shortest round-trip form), else by ``json.dumps``. Non-finite numbers
+    never reach it (series are checked, the summary is made JSON-safe:
+    :mod:`app.documents`); ``json.dumps`` still refuses them."""
+    try:
+        import orjson
+    except ImportError:  # pragma: no cover - the dependency is declared
+        return json.dumps(doc, allow_nan=False).encode("utf-8")
+    return orjson.dumps(doc)
 
 
 def cmd_migrate(_args: argparse.Namespace) -> int:
