@@ -14,7 +14,15 @@ Peak memory is the tracemalloc peak of numpy allocations during the loop.
 ``--e2e TREE [TREE ...]``: instead, ``railvib run ballasted_flat_300kmh.json`` end to end
 in each worktree (e.g. ``/work/main /work/wt-td``: before and after in one run), one
 after the other, with the child's CPU time (user + system, ``resource.getrusage``), its
-wall time and steps per CPU second (the run's 30 m at 300 km/h and 50 kHz: 18 000 steps).
+wall time and steps per CPU second: the shared scenario (30 m at 300 km/h and 50 kHz,
+18 000 steps) and the same over 333.33 m (2 x 10^5 steps, issue 11's figure).
+
+``--compare TREE [TREE ...]`` (e.g. ``/work/main .``): everything issue 11 measures, each
+tree in turn in one run: the loop's steps per CPU second (one wheel, 10^5 steps, the
+best of three; in a child process of that tree's ``.venv`` importing its ``solver``,
+``--loop-only --tree TREE``), ``railvib run`` end to end as ``--e2e``, and the start-up
+of a small frequency-domain run (``metro_slab_steel_wheel``: CPU before the solver and
+in all, :mod:`bench_startup`). Report ``uptime`` beside the figures.
 """
 
 from __future__ import annotations
@@ -27,7 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+HERE = Path(__file__).resolve().parents[1]
+# --tree ROOT: import that checkout's app and solver (the loop of another branch)
+ROOT = Path(sys.argv[sys.argv.index("--tree") + 1]).resolve() if "--tree" in sys.argv else HERE
 sys.path.insert(0, str(ROOT))
 
 from app.schema import load_scenario, solver_scenario  # noqa: E402
@@ -36,7 +46,9 @@ from solver.time_domain.simulate import prepare  # noqa: E402
 from solver.track import build_track  # noqa: E402
 from solver.vehicle import build_vehicle  # noqa: E402
 
-SCENARIOS = ROOT.parent / "shared" / "scenarios"
+SCENARIOS = HERE.parent / "shared" / "scenarios"
+#: issue 11's end-to-end run: ballasted_flat_300kmh over this length (2 x 10^5 steps)
+LONG_TRACK = "333.33 m"
 
 
 def _scenario(name: str, n_steps: int, sample_rate: float | None = None):
@@ -97,32 +109,97 @@ def bench(label: str, problem: Problem, sizes, direct_max: int) -> None:
               f"{(n / t_fast) / direct_rate:>8.1f} {peak / 1e6:>13.1f} {diff:>11.1e}")  # fmt: skip
 
 
-def end_to_end(trees: list[str]) -> None:
-    """CPU and wall time of ``railvib run`` of ballasted_flat_300kmh in each tree."""
-    import json
+def _child_cpu(command: list[str]) -> tuple[float, float, str]:
+    """CPU seconds (user + system) and wall seconds of a child process, its stdout."""
     import os
     import resource
     import subprocess
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    out = subprocess.run(command, check=True, env=dict(os.environ), capture_output=True,
+                         text=True).stdout  # fmt: skip
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return cpu, wall, out
+
+
+def _long_scenario(folder: Path) -> Path:
+    """ballasted_flat_300kmh over :data:`LONG_TRACK` (a copy in ``folder``)."""
+    import json
+
+    doc = json.loads((SCENARIOS / "ballasted_flat_300kmh.json").read_text())
+    doc["analysis"]["time_domain"]["track_length"] = LONG_TRACK
+    path = folder / "ballasted_flat_300kmh_long.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def end_to_end(trees: list[str]) -> None:
+    """CPU and wall time of ``railvib run`` of ballasted_flat_300kmh in each tree."""
+    import json
     import tempfile
 
-    scenario = SCENARIOS / "ballasted_flat_300kmh.json"
-    print(f"{'tree':<24} {'CPU s':>7} {'wall s':>7} {'steps':>7} {'steps/CPU s':>12}")
+    folder = Path(tempfile.mkdtemp())
+    runs = [("30 m", SCENARIOS / "ballasted_flat_300kmh.json"),
+            (LONG_TRACK, _long_scenario(folder))]  # fmt: skip
+    print(f"{'railvib run ballasted_flat_300kmh':<34} {'CPU s':>7} {'wall s':>7} {'steps':>7}"
+          f" {'steps/CPU s':>12}")  # fmt: skip
+    for label, scenario in runs:
+        for tree in trees:
+            out = folder / "result.json"
+            cpu, wall, _ = _child_cpu([str(Path(tree) / ".venv" / "bin" / "railvib"), "run",
+                                       str(scenario), "-o", str(out), "-q"])  # fmt: skip
+            steps = json.loads(out.read_text())["summary"].get("time_domain_steps", 0)
+            name = f"{label}, {tree}"
+            print(f"{name:<34} {cpu:>7.2f} {wall:>7.2f} {steps:>7d} {steps / cpu:>12.3g}",
+                  flush=True)  # fmt: skip
+
+
+def loop_only() -> None:
+    """The one-wheel loop's steps per CPU second (best of three runs of 10^5 steps) with
+    this process's ``solver`` (``--tree``), as one line ``loop_steps_per_s N``."""
+    n = 10**5
+    sc = _scenario("ballasted_flat_300kmh", n)
+    prep = prepare(sc, build_track(sc.track), build_vehicle(sc.vehicle))
+    run_fast(_slice(prep.problem, 2000))  # compile or load the cache
+    best = 0.0
+    for _ in range(3):
+        t0 = time.process_time()
+        run_fast(prep.problem)
+        best = max(best, n / (time.process_time() - t0))
+    print(f"loop_steps_per_s {best:.4g}")
+
+
+def compare(trees: list[str]) -> None:
+    """Loop, end-to-end and start-up figures of each tree, one after the other."""
+    print(f"{'loop (one wheel, 1e5 steps)':<34} {'steps/CPU s':>12}")
     for tree in trees:
-        out = Path(tempfile.mkdtemp()) / "result.json"
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        subprocess.run([str(Path(tree) / ".venv" / "bin" / "railvib"), "run", str(scenario),
-                        "-o", str(out), "-q"], check=True, env=dict(os.environ))  # fmt: skip
-        wall = time.perf_counter() - t0
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-        steps = json.loads(out.read_text())["summary"].get("time_domain_steps", 0)
-        print(f"{tree:<24} {cpu:>7.2f} {wall:>7.2f} {steps:>7d} {steps / cpu:>12.3g}")
+        python = str(Path(tree) / ".venv" / "bin" / "python")
+        _, _, out = _child_cpu([python, __file__, "--loop-only", "--tree", tree])
+        rate = float(out.split("loop_steps_per_s")[1].split()[0])
+        print(f"{tree:<34} {rate:>12.3g}", flush=True)
+    print()
+    end_to_end(trees)
+    print(f"\n{'start-up: railvib run metro_slab_steel_wheel (FD)':<50} {'CPU s':>7}")
+    small = SCENARIOS / "metro_slab_steel_wheel.json"
+    for tree in trees:
+        python = str(Path(tree) / ".venv" / "bin" / "python")
+        cpu, _, out = _child_cpu([python, str(HERE / "benchmarks" / "bench_startup.py"),
+                                  str(Path(tree).resolve()), str(small)])  # fmt: skip
+        print(f"{out.strip()}\n{'  child CPU (user + sys)':<50} {cpu:>7.2f}", flush=True)
 
 
 def main() -> None:
     if "--e2e" in sys.argv:
         end_to_end(sys.argv[sys.argv.index("--e2e") + 1 :])
+        return
+    if "--compare" in sys.argv:
+        compare(sys.argv[sys.argv.index("--compare") + 1 :])
+        return
+    if "--loop-only" in sys.argv:
+        loop_only()
         return
     quick = "--quick" in sys.argv
     n_max = 10**5 if quick else 10**6
