@@ -324,7 +324,9 @@ def seat_force_blocks(
     m_fft = int(2 ** np.ceil(np.log2(BLOCK_GROWTH * (longest + pre + TAIL / dt))))
     freq = np.fft.rfftfreq(m_fft, dt)
     omega = 2 * np.pi * freq
-    dyn = freq > 0
+    # rfftfreq starts at 0 Hz and rises: the dynamic bins are a slice (views of each
+    # bay's spectra, not boolean-mask copies of them)
+    dyn, zero = slice(1, None), slice(0, 1)
     lat = track.lattice(freq[dyn])
     rp, rm = lat.amplitudes(step * np.arange(grid_per_bay))  # (nfd, J, phases)
     log_lam = np.log(lat.lam)
@@ -337,6 +339,7 @@ def seat_force_blocks(
         kp = track.layers.pad.complex_stiffness(omega) + 0j * omega
         mass_w2 = track.layers.sleeper_mass * omega**2
     base = None if transmission is None else transmission(omega)
+    path = None  # the einsum's contraction order, the same for every bay
     for b in np.flatnonzero(last >= 0):
         bay = b + b_lo
         w0 = int(first[b]) - pre  # the block's first sample
@@ -353,11 +356,13 @@ def seat_force_blocks(
         coef = rp if m >= 1 else rm
         power = np.exp((m - 1 if m >= 1 else -m) * log_lam)
         pad_w = np.empty(freq.size, complex)
-        pad_w[dyn] = np.einsum("fj,fjq,qf->f", power, coef, spec[:, dyn], optimize=True)
-        if not dyn.all():  # 0 Hz: the static reactions of the bay's positions
-            ks = bay * grid_per_bay + np.arange(grid_per_bay) - lo
-            inside = (ks >= 0) & (ks <= hi - lo)
-            pad_w[~dyn] = static[ks[inside]] @ spec[inside][:, ~dyn]
+        if path is None:
+            path = np.einsum_path("fj,fjq,qf->f", power, coef, spec[:, dyn], optimize=True)[0]
+        pad_w[dyn] = np.einsum("fj,fjq,qf->f", power, coef, spec[:, dyn], optimize=path)
+        # 0 Hz: the static reactions of the bay's positions
+        ks = bay * grid_per_bay + np.arange(grid_per_bay) - lo
+        inside = (ks >= 0) & (ks <= hi - lo)
+        pad_w[zero] = static[ks[inside]] @ spec[inside][:, zero]
         if local:
             sleeper_w = pad_w * ratio
         else:  # F_s = (1 - m_s w^2 / k_p) R + m_s w^2 w_rail(x_n)
