@@ -12,6 +12,7 @@ twice the largest wavenumber of the problem.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,13 +40,31 @@ class Quadrature:
         """
         x = np.asarray(x, dtype=float)
         if x.ndim == 0:
-            return h @ self.weight
-        return h @ (self.weight[:, None] * np.cos(np.outer(self.xi, x)))
+            return real_matmul(h, self.weight)
+        return real_matmul(h, self.weight[:, None] * np.cos(np.outer(self.xi, x)))
+
+
+def real_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for complex ``a`` and real ``b`` as two real products (numpy's mixed
+    complex-by-real matmul takes a loop several times slower than BLAS; the same sums)."""
+    a = np.asarray(a)
+    if not np.iscomplexobj(a):
+        return a @ b
+    return (a.real @ b) + 1j * (a.imag @ b)
+
+
+@functools.lru_cache(maxsize=8)
+def _gauss_legendre(points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (computed once per order)."""
+    g, w = np.polynomial.legendre.leggauss(points)
+    g.setflags(write=False)
+    w.setflags(write=False)
+    return g, w
 
 
 def panel_quadrature(edges: np.ndarray, points: int = PANEL_POINTS) -> Quadrature:
     """Composite Gauss-Legendre rule over panels ``edges`` (increasing) [rad/m]."""
-    g, w = np.polynomial.legendre.leggauss(points)
+    g, w = _gauss_legendre(int(points))
     lo, hi = edges[:-1, None], edges[1:, None]
     xi = (0.5 * (hi - lo) * g + 0.5 * (hi + lo)).ravel()
     weight = (0.5 * (hi - lo) * w).ravel() / np.pi
