@@ -56,7 +56,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-import scipy.optimize
 
 from solver.time_domain.rational import discrete_powers
 from solver.time_domain.vector_fit import _all_poles, _complex_residues, _split
@@ -203,6 +202,8 @@ def _ldp(g: np.ndarray, h: np.ndarray) -> np.ndarray | None:
     1974, ch. 23): ``u >= 0`` minimising ``|E u - e|``, ``E = [g^T; h^T]``,
     ``e = (0, .., 0, 1)``; ``y = -r[:n] / r[n]`` with ``r = E u - e``; ``None`` if the
     constraints are inconsistent (``r = 0``)."""
+    import scipy.optimize  # only where enforcement runs: ~0.4 s of CPU to import (issue 11)
+
     n = g.shape[1]
     e_mat = np.vstack([g.T, h[None, :]])
     target = np.zeros(n + 1)
