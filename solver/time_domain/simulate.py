@@ -501,7 +501,6 @@ def prepare(
 
     stepped, p0, vehicle_note = _vehicle_steps(vehicle, dt)
     offsets = np.asarray(vehicle.wheel_offsets, dtype=float)
-    nw = offsets.size
     c_h = scenario_hertz_constant(scenario)
     delta0 = static_compression(c_h, p0)
     k_lin = float(linear_contact_stiffness(c_h, p0[0]))
@@ -516,16 +515,7 @@ def prepare(
     n_taps = family.taps.shape[-1]
     progress(0.3, "excitation and static state")
 
-    steps = np.arange(-(n_taps - 1), n_steps)
-    x_all = x_start - offsets[:, None] + v * dt * steps[None, :]  # (nw, L - 1 + N) [m]
-    p1, p2, w1, w2 = phase_weights(x_all, family.positions, family.period)
-    n_pos = family.positions.size
-    weights = np.zeros((nw, n_pos, steps.size))
-    for w, p in ((w1, p1), (w2, p2)):
-        np.add.at(weights, (np.arange(nw)[:, None], p, np.arange(steps.size)[None, :]), w)
-    stat = static_rail_displacement(
-        family.taps, weights, p0, family.static_correction, weights[:, :, n_taps - 1 :]
-    )
+    x_all, (p1, p2, w1, w2), stat = _static_state(family, offsets, x_start, v * dt, n_steps, p0)
     now = slice(n_taps - 1, None)
     x = x_all[:, now]
     norm = None
@@ -568,7 +558,40 @@ def prepare(
     )
     if norm is not None:
         problem.norm = norm.state.as_tuple()
-    track_note = (
+    track_note, warnings = _track_note(scenario, fit, transfer_error, tail, n_taps, dt)
+    return Prepared(
+        problem, family, dt, x, first_impact, vehicle_note, track_note, norm, fit,
+        transfer_error, tail, warnings, passivity,
+    )  # fmt: skip
+
+
+def _static_state(family: KernelFamily, offsets, x_start: float, step: float, n_steps: int, p0):
+    """Where the wheels are, their kernel-position weights and the static rail state.
+
+    Returns ``x_all`` (nw, L - 1 + N) [m], the wheels' positions over the kernel's
+    history and the run (``step`` = v dt [m]); ``(p1, p2, w1, w2)`` the two bracketing
+    kernel positions and their linear weights (:func:`phase_weights`); ``stat`` [m] the
+    rail's static displacement under each wheel (:func:`static_rail_displacement`)."""
+    n_taps = family.taps.shape[-1]
+    nw = offsets.size
+    steps = np.arange(-(n_taps - 1), n_steps)
+    x_all = x_start - offsets[:, None] + step * steps[None, :]
+    p1, p2, w1, w2 = phase_weights(x_all, family.positions, family.period)
+    weights = np.zeros((nw, family.positions.size, steps.size))
+    for w, p in ((w1, p1), (w2, p2)):
+        np.add.at(weights, (np.arange(nw)[:, None], p, np.arange(steps.size)[None, :]), w)
+    stat = static_rail_displacement(
+        family.taps, weights, p0, family.static_correction, weights[:, :, n_taps - 1 :]
+    )
+    return x_all, (p1, p2, w1, w2), stat
+
+
+def _track_note(scenario: Scenario, fit, transfer_error: float, tail: float, n_taps: int,
+                dt: float):  # fmt: skip
+    """The summary's note of the track model the time domain ran on, and its warnings
+    (the fit's error; kernels cut at ``n_taps`` steps of ``dt`` [s] with ``tail`` of
+    their peak left)."""
+    note = (
         "the scenario's own track (hysteretic loss factors included) through a causal "
         f"pole/residue model of its receptances: {fit.point.n_poles} poles, in-band error "
         f"{100 * max(fit.error, transfer_error):.2g} % of the point receptance's peak"
@@ -583,10 +606,7 @@ def prepare(
             f"the memory bound of {MAX_KERNEL_VALUES:.3g} kernel values): the slowest "
             f"pole's term is still {tail:.1e} of the kernel's peak there"
         )
-    return Prepared(
-        problem, family, dt, x, first_impact, vehicle_note, track_note, norm, fit,
-        transfer_error, tail, warnings, passivity,
-    )  # fmt: skip
+    return note, warnings
 
 
 def simulate(
@@ -603,11 +623,8 @@ def simulate(
     """
     progress = progress or _no_progress
     prep = prepare(scenario, track, vehicle, progress)
-    problem, family, dt = prep.problem, prep.family, prep.dt
-    n_steps, nw, n_taps = problem.n_steps, problem.n_wheels, family.taps.shape[-1]
-    n_pos, p0 = family.positions.size, problem.static_loads
-    first_impact, vehicle_note = prep.first_impact, prep.vehicle_note
-    fit = prep.fit
+    problem, dt, fit = prep.problem, prep.dt, prep.fit
+    n_steps, nw, p0 = problem.n_steps, problem.n_wheels, problem.static_loads
     assert fit is not None
     hist = run_fast(problem, progress=lambda f, m: progress(0.3 + 0.65 * f, m))
     progress(0.96, "time-domain series")
@@ -615,10 +632,43 @@ def simulate(
     t = dt * np.arange(n_steps)
     total = hist.force + p0[:, None]
     result = TimeDomainResult()
-    for i in range(nw):
+    result.series += _history_series(hist, total, dt)
+    spectrum = dynamic_force_bands(hist.force[0], dt, scenario)
+    if spectrum is not None:
+        result.series.append(spectrum)
+    result.summary.update(_summary(prep, hist, total))
+    result.series.append(fit_series(fit, scenario))
+    warnings = list(prep.warnings)
+    if hist.newton_failures:
+        warnings.append(f"{hist.newton_failures} contact solutions did not converge")
+    if warnings:
+        result.summary["time_domain_warning"] = "; ".join(warnings)
+        result.warnings.extend(warnings)
+    for i in range(1, nw):
+        result.summary[f"contact_force_max_N.wheel{i + 1}"] = float(total[i].max())
+        result.summary[f"contact_force_min_N.wheel{i + 1}"] = float(total[i].min())
+    if prep.first_impact is not None:
+        result.summary["wheel_flat_first_impact_m"] = float(prep.first_impact)
+    from solver.contact_norm.report import roughness_used
+
+    roughness_used(result, prep, t, scenario)  # the roughness the contact saw (issue 12)
+    static_rail = float(np.max(problem.stat[0]))
+    if static_rail > 0.0:  # the rail displacement's dynamic amplification (issue 12)
+        result.summary["rail_displacement_dynamic_amplification_factor"] = float(
+            np.max(hist.rail[0]) / static_rail
+        )
+    progress(1.0, "time domain done")
+    return result
+
+
+def _history_series(hist, total: np.ndarray, dt: float) -> list[Series]:
+    """Each wheel's contact force [N] (static included), wheel and rail displacement [m]
+    histories; the second wheel's names end in ``.wheel2`` and so on."""
+    axis = (time_axis(dt * np.arange(total.shape[1])),)
+    out = []
+    for i in range(total.shape[0]):
         suffix = "" if i == 0 else f".wheel{i + 1}"
-        axis = (time_axis(t),)
-        result.series += [
+        out += [
             Series(f"contact_force.time{suffix}", "time_history", "force", "N", axis, total[i],
                    sample_rate=1.0 / dt),
             Series(
@@ -630,64 +680,45 @@ def simulate(
                 axis, hist.rail[i], sample_rate=1.0 / dt,
             ),
         ]  # fmt: skip
-    spectrum = dynamic_force_bands(hist.force[0], dt, scenario)
-    if spectrum is not None:
-        result.series.append(spectrum)
+    return out
+
+
+def _summary(prep: Prepared, hist, total: np.ndarray) -> dict[str, Any]:
+    """The run's summary keys (CONTRACT §3): the first wheel's force extremes and
+    amplification, the kernels, the causal fit and its passivity enforcement."""
+    family, fit, dt = prep.family, prep.fit, prep.dt
+    assert fit is not None
+    n_taps, nw = family.taps.shape[-1], total.shape[0]
     f_max, f_min = float(total[0].max()), float(total[0].min())
-    result.summary.update(
-        {
-            "contact_force_max_N": f_max,
-            "contact_force_min_N": f_min,
-            "loss_of_contact": bool(np.any(total <= 0.0)),
-            "dynamic_amplification_factor": f_max / float(p0[0]),
-            "time_domain_steps": n_steps,
-            "time_domain_green_function_length_s": n_taps * dt,
-            "time_domain_green_function_truncation": family.truncation,
-            "time_domain_kernel_positions": int(n_pos),
-            "time_domain_vehicle_damping": vehicle_note,
-            "time_domain_track_damping": prep.track_note,
-            "time_domain_newton_failures": hist.newton_failures,
-            "time_domain.fit_max_error": float(max(fit.error, prep.transfer_error)),
-            "time_domain.fit_point_error": float(fit.error),
-            "time_domain.fit_poles": int(fit.point.n_poles),
-            "time_domain.kernel_length_s": n_taps * dt,
-        }
-    )
+    summary: dict[str, Any] = {
+        "contact_force_max_N": f_max,
+        "contact_force_min_N": f_min,
+        "loss_of_contact": bool(np.any(total <= 0.0)),
+        "dynamic_amplification_factor": f_max / float(prep.problem.static_loads[0]),
+        "time_domain_steps": prep.problem.n_steps,
+        "time_domain_green_function_length_s": n_taps * dt,
+        "time_domain_green_function_truncation": family.truncation,
+        "time_domain_kernel_positions": int(family.positions.size),
+        "time_domain_vehicle_damping": prep.vehicle_note,
+        "time_domain_track_damping": prep.track_note,
+        "time_domain_newton_failures": hist.newton_failures,
+        "time_domain.fit_max_error": float(max(fit.error, prep.transfer_error)),
+        "time_domain.fit_point_error": float(fit.error),
+        "time_domain.fit_poles": int(fit.point.n_poles),
+        "time_domain.kernel_length_s": n_taps * dt,
+    }
     if nw > 1:
-        result.summary["time_domain.transfer_kernel_causality"] = family.causality
+        summary["time_domain.transfer_kernel_causality"] = family.causality
     if prep.passivity is not None:
         report = prep.passivity
-        result.summary.update(
-            {
-                "time_domain.passivity_violation_before": report.before,
-                "time_domain.passivity_violation": report.after,
-                "time_domain.passivity_change": report.change,
-                "time_domain.passivity_iterations": report.iterations,
-                "time_domain.passivity_cpu_s": report.cpu_s,
-            }
-        )
-    result.series.append(fit_series(fit, scenario))
-    warnings = list(prep.warnings)
-    if hist.newton_failures:
-        warnings.append(f"{hist.newton_failures} contact solutions did not converge")
-    if warnings:
-        result.summary["time_domain_warning"] = "; ".join(warnings)
-        result.warnings.extend(warnings)
-    for i in range(1, nw):
-        result.summary[f"contact_force_max_N.wheel{i + 1}"] = float(total[i].max())
-        result.summary[f"contact_force_min_N.wheel{i + 1}"] = float(total[i].min())
-    if first_impact is not None:
-        result.summary["wheel_flat_first_impact_m"] = float(first_impact)
-    from solver.contact_norm.report import roughness_used
-
-    roughness_used(result, prep, t, scenario)  # the roughness the contact saw (issue 12)
-    static_rail = float(np.max(problem.stat[0]))
-    if static_rail > 0.0:  # the rail displacement's dynamic amplification (issue 12)
-        result.summary["rail_displacement_dynamic_amplification_factor"] = float(
-            np.max(hist.rail[0]) / static_rail
-        )
-    progress(1.0, "time domain done")
-    return result
+        summary |= {
+            "time_domain.passivity_violation_before": report.before,
+            "time_domain.passivity_violation": report.after,
+            "time_domain.passivity_change": report.change,
+            "time_domain.passivity_iterations": report.iterations,
+            "time_domain.passivity_cpu_s": report.cpu_s,
+        }
+    return summary
 
 
 def dynamic_force_bands(force: np.ndarray, dt: float, scenario: Scenario) -> Series | None:
