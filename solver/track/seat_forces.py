@@ -300,25 +300,10 @@ def seat_force_blocks(
         return outs[0], outs[1], (outs[2] if transmission is not None else None)
     step = spacing / grid_per_bay
     lo = int(np.floor(max(x[near].min(), xc - reach) / step))
-    hi = int(np.ceil(min(x[near].max(), xc + reach) / step))
-    hi = max(hi, lo + 1)
-    u = x[near] / step - lo
-    i0 = np.clip(np.floor(u).astype(int), 0, hi - lo - 1)
-    w1 = u - i0
+    hi = max(int(np.ceil(min(x[near].max(), xc + reach) / step)), lo + 1)
     idx = np.flatnonzero(near)
-    f_near = force[near]
-    # each sample's two grid positions: their bay and phase, and the share of the force
-    parts = []
-    for row, weight in ((i0, 1.0 - w1), (i0 + 1, w1)):
-        k = row + lo
-        parts.append((k // grid_per_bay, k % grid_per_bay, f_near * weight))
-    b_lo = min(int(part[0].min()) for part in parts)
-    b_hi = max(int(part[0].max()) for part in parts)
-    first = np.full(b_hi - b_lo + 1, n)
-    last = np.full(b_hi - b_lo + 1, -1)
-    for bay, _, _ in parts:  # each bay's burst: its first and last samples
-        np.minimum.at(first, bay - b_lo, idx)
-        np.maximum.at(last, bay - b_lo, idx)
+    parts = _grid_shares(x[near] / step - lo, force[near], lo, hi, grid_per_bay)
+    b_lo, first, last = _bursts(parts, idx, n)
     pre = int(np.ceil(PRE_SHARE * TAIL / dt))
     longest = int(np.max(last - first + 1))
     m_fft = int(2 ** np.ceil(np.log2(BLOCK_GROWTH * (longest + pre + TAIL / dt))))
@@ -343,15 +328,7 @@ def seat_force_blocks(
     for b in np.flatnonzero(last >= 0):
         bay = b + b_lo
         w0 = int(first[b]) - pre  # the block's first sample
-        flat, weights = [], []
-        for bays, phase, share in parts:
-            sel = bays == bay
-            flat.append(phase[sel] * m_fft + (idx[sel] - w0))
-            weights.append(share[sel])
-        shares = np.bincount(
-            np.concatenate(flat), np.concatenate(weights), minlength=grid_per_bay * m_fft
-        ).reshape(grid_per_bay, m_fft)  # each phase's share of the force
-        spec = np.fft.rfft(shares, axis=1)  # (phases, nf)
+        spec = _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay)  # (phases, nf)
         m = seat - bay
         coef = rp if m >= 1 else rm
         power = np.exp((m - 1 if m >= 1 else -m) * log_lam)
@@ -359,10 +336,7 @@ def seat_force_blocks(
         if path is None:
             path = np.einsum_path("fj,fjq,qf->f", power, coef, spec[:, dyn], optimize=True)[0]
         pad_w[dyn] = np.einsum("fj,fjq,qf->f", power, coef, spec[:, dyn], optimize=path)
-        # 0 Hz: the static reactions of the bay's positions
-        ks = bay * grid_per_bay + np.arange(grid_per_bay) - lo
-        inside = (ks >= 0) & (ks <= hi - lo)
-        pad_w[zero] = static[ks[inside]] @ spec[inside][:, zero]
+        pad_w[zero] = _static_share(static, spec[:, zero], bay * grid_per_bay - lo)
         if local:
             sleeper_w = pad_w * ratio
         else:  # F_s = (1 - m_s w^2 / k_p) R + m_s w^2 w_rail(x_n)
@@ -375,6 +349,54 @@ def seat_force_blocks(
         for out, block in zip(outs, blocks, strict=True):
             out[a:e] += block[a - w0 : e - w0]
     return outs[0], outs[1], (outs[2] if transmission is not None else None)
+
+
+def _static_share(static: np.ndarray, spec0: np.ndarray, k0: int) -> np.ndarray:
+    """The 0 Hz pad force [N s] of a bay: the static reactions ``static`` (per load-grid
+    position from ``lo``) of its phases (positions ``k0 + q``) times their 0 Hz spectra."""
+    ks = k0 + np.arange(spec0.shape[0])
+    inside = (ks >= 0) & (ks < static.size)
+    return static[ks[inside]] @ spec0[inside]
+
+
+def _grid_shares(u: np.ndarray, force: np.ndarray, lo: int, hi: int, grid_per_bay: int):
+    """Each sample's force [N] shared linearly between the two load-grid positions round
+    it (``u`` its position in grid steps from ``lo``): per neighbour, the positions' bay,
+    phase within the bay, and share."""
+    i0 = np.clip(np.floor(u).astype(int), 0, hi - lo - 1)
+    w1 = u - i0
+    parts = []
+    for row, weight in ((i0, 1.0 - w1), (i0 + 1, w1)):
+        k = row + lo
+        parts.append((k // grid_per_bay, k % grid_per_bay, force * weight))
+    return parts
+
+
+def _bursts(parts, idx: np.ndarray, n: int) -> tuple[int, np.ndarray, np.ndarray]:
+    """The first bay ``b_lo`` that gets a share, and each bay's burst: its first and last
+    samples (``n`` and -1 for a bay with none)."""
+    b_lo = min(int(part[0].min()) for part in parts)
+    b_hi = max(int(part[0].max()) for part in parts)
+    first = np.full(b_hi - b_lo + 1, n)
+    last = np.full(b_hi - b_lo + 1, -1)
+    for bay, _, _ in parts:
+        np.minimum.at(first, bay - b_lo, idx)
+        np.maximum.at(last, bay - b_lo, idx)
+    return b_lo, first, last
+
+
+def _phase_spectra(parts, bay: int, sample: np.ndarray, m_fft: int, grid_per_bay: int):
+    """The spectra (phases, m_fft // 2 + 1) [N s] of each phase's share of the force in
+    ``bay``, over a block of ``m_fft`` samples (``sample`` the samples' index in it)."""
+    flat, weights = [], []
+    for bays, phase, share in parts:
+        sel = bays == bay
+        flat.append(phase[sel] * m_fft + sample[sel])
+        weights.append(share[sel])
+    shares = np.bincount(
+        np.concatenate(flat), np.concatenate(weights), minlength=grid_per_bay * m_fft
+    ).reshape(grid_per_bay, m_fft)
+    return np.fft.rfft(shares, axis=1)
 
 
 def _rail_at_seat(lat, phases: np.ndarray):
@@ -467,6 +489,31 @@ def _seat_of(scenario, summary: dict, run_length: float, x0: float) -> tuple[int
     return int(np.round((x0 + 0.5 * run_length) / spacing)), "the rail seat nearest mid-run"
 
 
+def _every_wheel(model, forces, starts, static_loads, dt, speed, seat, n_pre, transmission):
+    """The seat's pad, sleeper and base force [N] (base ``None`` without
+    ``transmission``) and its static pad force, superposed over the wheels (their
+    contact forces [N] from ``starts`` [m], each preceded by ``n_pre`` samples of its
+    static load: the run starts from static equilibrium)."""
+    n = forces[0].size
+    pad, sleeper = np.zeros(n), np.zeros(n)
+    base = np.zeros(n) if transmission is not None else None
+    static = np.zeros(n)
+    for i, force in enumerate(forces):
+        x0 = float(starts[i])
+        padded = np.concatenate([np.full(n_pre, static_loads[i]), force])
+        x_pre = x0 - speed * dt * n_pre
+        p_i, s_i, b_i = seat_force_blocks(
+            model, padded, dt, speed, x_pre, seat, transmission=transmission
+        )
+        pad += p_i[n_pre:]
+        sleeper += s_i[n_pre:]
+        if base is not None:
+            base += b_i[n_pre:]
+        x = x0 + speed * dt * np.arange(n)
+        static += static_loads[i] * static_line(model, x, seat, GRID_PER_BAY)
+    return pad, sleeper, base, static
+
+
 def time_domain_seat_forces(scenario, vehicle, td) -> None:
     """Pad, sleeper and base force histories at one rail seat, added to a time-domain run.
 
@@ -520,22 +567,9 @@ def time_domain_seat_forces(scenario, vehicle, td) -> None:
     lay = model.layers
     ballasted = track.model == "ballasted" and model.continuum is None
     transmission = (lambda w: stack_transmission(lay.substructure, w)) if ballasted else None
-    pad, sleeper = np.zeros(n), np.zeros(n)
-    base = np.zeros(n) if ballasted else None
-    static = np.zeros(n)
-    for i, force in enumerate(forces):
-        x0 = -float(offsets[i])
-        padded = np.concatenate([np.full(n_pre, static_loads[i]), force])
-        x_pre = x0 - speed * dt * n_pre
-        p_i, s_i, b_i = seat_force_blocks(
-            model, padded, dt, speed, x_pre, seat, transmission=transmission
-        )
-        pad += p_i[n_pre:]
-        sleeper += s_i[n_pre:]
-        if base is not None:
-            base += b_i[n_pre:]
-        x = x0 + speed * dt * np.arange(n)
-        static += static_loads[i] * static_line(model, x, seat, GRID_PER_BAY)
+    pad, sleeper, base, static = _every_wheel(
+        model, forces, -offsets, static_loads, dt, speed, seat, n_pre, transmission
+    )
     axis = (time_axis(dt * np.arange(n)),)
     td.series += [
         Series("track.pad_force.time", "time_history", "force", "N", axis, pad,
