@@ -196,6 +196,46 @@ def _solve_contact(a, c, p0, contact, c_h, k_lin, delta0):
     return c_h * s * s * s - p0, 1
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _predict(phi, g01, z, u_prev, zpred):  # pragma: no cover - compiled
+    """The vehicle's state predicted from the last step, ``zpred = phi z + (g0 - g1) u``
+    (the exact discretisation of :mod:`solver.time_domain.vehicle_step`)."""
+    ns, nw = z.shape[0], u_prev.shape[0]
+    for r in range(ns):
+        acc = 0.0
+        for s in range(ns):
+            acc += phi[r, s] * z[s]
+        for j in range(nw):
+            acc += g01[r, j] * u_prev[j]
+        zpred[r] = acc
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _advance(zpred, g1, f, z):  # pragma: no cover - compiled
+    """The vehicle's state at the end of the step, ``z = zpred + g1 f`` (the solved
+    contact forces ``f`` [N] enter through ``g1``)."""
+    for r in range(z.shape[0]):
+        acc = zpred[r]
+        for j in range(f.shape[0]):
+            acc += g1[r, j] * f[j]
+        z[r] = acc
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _push(ahead, taps, u1, u2, p1, p2, n, base, last):  # pragma: no cover - compiled
+    """Step ``n``'s forces pushed into the next ``last`` steps of the window: ``ahead``
+    [m] at ``base + 1 ..`` gets each wheel pair's kernel times the two position shares."""
+    nw = u1.shape[0]
+    for i in range(nw):
+        out = ahead[i, base + 1 : base + 1 + last]
+        for j in range(nw):
+            a1, a2 = u1[j, n], u2[j, n]
+            row1 = taps[i, j, p1[j, n], 1 : 1 + last]
+            row2 = taps[i, j, p2[j, n], 1 : 1 + last]
+            for m in range(last):
+                out[m] += a1 * row1[m] + a2 * row2[m]
+
+
 @numba.njit(cache=True, nogil=True)
 def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: VehicleSteps,
               law: ContactLaw, state: State) -> int:  # fmt: skip
@@ -224,13 +264,7 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
     cmat = np.empty((nw, nw))
     f = np.zeros(nw)
     for n in range(n0, n1):
-        for r in range(ns):
-            acc = 0.0
-            for s in range(ns):
-                acc += phi[r, s] * z[s]
-            for j in range(nw):
-                acc += g01[r, j] * u_prev[j]
-            zpred[r] = acc
+        _predict(phi, g01, z, u_prev, zpred)
         k_lo = max(window_start, n - n_taps + 1)
         for i in range(nw):
             wr = stat[i, n] + hist[i, n - n0]
@@ -273,11 +307,7 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
                 f[i] = fi
             if nw == 1 or change <= 1e-12 * (abs(p0[0]) + 1.0):
                 break
-        for r in range(ns):
-            acc = zpred[r]
-            for j in range(nw):
-                acc += g1[r, j] * f[j]
-            z[r] = acc
+        _advance(zpred, g1, f, z)
         for i in range(nw):
             u_prev[i] = f[i]
             force[i, n] = f[i]
@@ -292,16 +322,7 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
                 acc += (cmat[i, j] - cw[i, j]) * f[j]
             rail[i, n] += acc
         if scatter:
-            last = min(n1 - 1 - n, n_taps - 1)
-            base = n - n0
-            for i in range(nw):
-                out = ahead[i, base + 1 : base + 1 + last]
-                for j in range(nw):
-                    a1, a2 = u1[j, n], u2[j, n]
-                    row1 = taps[i, j, p1[j, n], 1 : 1 + last]
-                    row2 = taps[i, j, p2[j, n], 1 : 1 + last]
-                    for m in range(last):
-                        out[m] += a1 * row1[m] + a2 * row2[m]
+            _push(ahead, taps, u1, u2, p1, p2, n, n - n0, min(n1 - 1 - n, n_taps - 1))
     return failures
 
 
