@@ -313,8 +313,12 @@ def seat_force_blocks(
     # bay's spectra, not boolean-mask copies of them)
     dyn, zero = slice(1, None), slice(0, 1)
     lat = track.lattice(freq[dyn])
-    rp, rm = lat.amplitudes(step * np.arange(grid_per_bay))  # (nfd, J, phases)
-    log_lam = np.log(lat.lam)
+    # the Floquet amplitudes as (phases, J, nfd) and the multipliers' logarithms as
+    # (J, nfd): each bay's contraction over the phases then runs along contiguous
+    # frequencies (three times faster than over the (nfd, J, phases) layout)
+    coefs = [np.ascontiguousarray(r.transpose(2, 1, 0))
+             for r in lat.amplitudes(step * np.arange(grid_per_bay))]  # fmt: skip
+    log_lam = np.ascontiguousarray(np.log(lat.lam).T)
     static = seat_reactions(track, np.zeros(1), step * np.arange(lo, hi + 1), seat)[0]
     local = is_local(track)
     if local:
@@ -324,18 +328,16 @@ def seat_force_blocks(
         kp = track.layers.pad.complex_stiffness(omega) + 0j * omega
         mass_w2 = track.layers.sleeper_mass * omega**2
     base = None if transmission is None else transmission(omega)
-    path = None  # the einsum's contraction order, the same for every bay
     for b in np.flatnonzero(last >= 0):
         bay = b + b_lo
         w0 = int(first[b]) - pre  # the block's first sample
         spec = _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay)  # (phases, nf)
         m = seat - bay
-        coef = rp if m >= 1 else rm
-        power = np.exp((m - 1 if m >= 1 else -m) * log_lam)
+        coef = coefs[0] if m >= 1 else coefs[1]
+        power = np.exp((m - 1 if m >= 1 else -m) * log_lam)  # (J, nfd)
         pad_w = np.empty(freq.size, complex)
-        if path is None:
-            path = np.einsum_path("fj,fjq,qf->f", power, coef, spec[:, dyn], optimize=True)[0]
-        pad_w[dyn] = np.einsum("fj,fjq,qf->f", power, coef, spec[:, dyn], optimize=path)
+        waves = np.einsum("qjf,qf->jf", coef, spec[:, dyn])  # sum_q r_jq U_q
+        pad_w[dyn] = np.einsum("jf,jf->f", power, waves)
         pad_w[zero] = _static_share(static, spec[:, zero], bay * grid_per_bay - lo)
         if local:
             sleeper_w = pad_w * ratio
@@ -427,16 +429,23 @@ def _rail_at_seat(lat, phases: np.ndarray):
     c_left = a2.sum(-1) - b1.sum(-1)
     amp, mu = lat.rail.amplitude, lat.rail.decay  # (nf, Jr)
     rho = np.exp(-mu * lat.spacing)
-    u = amp[:, :, None] * np.exp(-mu[:, :, None] * phases[None, None, :])  # A u: (nf, Jr, q)
-    v = amp[:, :, None] * np.exp(-mu[:, :, None] * (lat.spacing - phases[None, None, :]))
+    # A u and A v as (q, Jr, nf): the contraction over the phases along contiguous
+    # frequencies
+    u = np.ascontiguousarray(
+        (amp[:, :, None] * np.exp(-mu[:, :, None] * phases[None, None, :])).transpose(2, 1, 0)
+    )
+    v = np.ascontiguousarray(
+        (amp[:, :, None] * np.exp(-mu[:, :, None] * (lat.spacing - phases[None, None, :])))
+        .transpose(2, 1, 0)
+    )  # fmt: skip
     log_lam = np.log(lat.lam)
 
     def sums(p: int, spec: np.ndarray) -> np.ndarray:
         big_p = abs(p)
         lam_p = np.exp(big_p * log_lam)[:, None, :]  # (nf, 1, J)
         rho_p = rho**big_p
-        su = np.einsum("fjq,qf->fj", u, spec)
-        sv = np.einsum("fjq,qf->fj", v, spec)
+        su = np.einsum("qjf,qf->jf", u, spec).T  # (nf, Jr)
+        sv = np.einsum("qjf,qf->jf", v, spec).T
         if p >= 0:
             near = rho_p - (a1 * lam_p).sum(-1) + rho_p * c_right
             return np.sum(su * near - sv * (b1 * lam_p).sum(-1), axis=1)
