@@ -139,6 +139,7 @@ def relocate_poles(
     offs = n + 1 if constant else n
     rows = []
     scale = 0.0
+    lwork = None
     for m in range(n_resp):
         w = weight[:, m][:, None]
         h = response[:, m][:, None]
@@ -150,7 +151,12 @@ def relocate_poles(
         a = np.concatenate([a.real, a.imag], axis=0)
         norms = np.linalg.norm(a, axis=0)
         norms[norms == 0.0] = 1.0
-        r = np.linalg.qr(a / norms, mode="r")
+        # LAPACK's QR (dgeqrf: the factorisation np.linalg.qr makes, without its
+        # copies and checks; less than half its CPU time here, issue 11)
+        a = np.asfortranarray(a / norms)
+        if lwork is None:
+            lwork = int(_geqrf(a, lwork=-1)[2][0])
+        r = np.triu(_geqrf(a, lwork=lwork, overwrite_a=1)[0][: a.shape[1]])
         rows.append(r[offs:, offs:] * norms[offs:])
         scale += float(np.sum((weight[:, m] * np.abs(response[:, m])) ** 2))
     scale = np.sqrt(scale) / nf
@@ -179,6 +185,14 @@ def relocate_poles(
     zeros = np.where(zeros.real == 0.0, zeros - 1e-6 * np.abs(zeros) - 1e-9, zeros)
     r2, c2 = _split(zeros)
     return _all_poles(np.sort(r2), c2[np.argsort(c2.imag)])
+
+
+def _geqrf(*args, **kwargs):
+    """LAPACK's dgeqrf (``scipy.linalg.lapack``: R above the diagonal, Householder
+    vectors below), imported on first use."""
+    from scipy.linalg.lapack import dgeqrf
+
+    return dgeqrf(*args, **kwargs)
 
 
 def fit_residues(
