@@ -139,24 +139,29 @@ def relocate_poles(
     offs = n + 1 if constant else n
     rows = []
     scale = 0.0
+    # each response's rows [w phi, (w), -w h phi, -w h], real and imaginary parts
+    # apart, written into one buffer (the values of concatenating the parts), then
+    # column-normalised into a Fortran-ordered one for LAPACK's QR (dgeqrf: the
+    # factorisation np.linalg.qr makes, without its copies; issue 11)
+    n_col = offs + n + 1
+    a = np.empty((2 * nf, n_col))
+    a_f = np.empty((2 * nf, n_col), order="F")
     lwork = None
     for m in range(n_resp):
         w = weight[:, m][:, None]
         h = response[:, m][:, None]
-        parts = [w * phi]
+        _put(a, 0, w * phi)
         if constant:
-            parts.append(w)
-        parts += [-w * h * phi, -w * h]
-        a = np.concatenate(parts, axis=1)
-        a = np.concatenate([a.real, a.imag], axis=0)
+            a[:nf, n], a[nf:, n] = w[:, 0], 0.0
+        wh = -w * h
+        _put(a, offs, wh * phi)
+        _put(a, offs + n, wh)
         norms = np.linalg.norm(a, axis=0)
         norms[norms == 0.0] = 1.0
-        # LAPACK's QR (dgeqrf: the factorisation np.linalg.qr makes, without its
-        # copies and checks; less than half its CPU time here, issue 11)
-        a = np.asfortranarray(a / norms)
+        np.divide(a, norms, out=a_f)
         if lwork is None:
-            lwork = int(_geqrf(a, lwork=-1)[2][0])
-        r = np.triu(_geqrf(a, lwork=lwork, overwrite_a=1)[0][: a.shape[1]])
+            lwork = int(_geqrf(a_f, lwork=-1)[2][0])
+        r = np.triu(_geqrf(a_f, lwork=lwork, overwrite_a=1)[0][:n_col])
         rows.append(r[offs:, offs:] * norms[offs:])
         scale += float(np.sum((weight[:, m] * np.abs(response[:, m])) ** 2))
     scale = np.sqrt(scale) / nf
@@ -193,6 +198,13 @@ def _geqrf(*args, **kwargs):
     from scipy.linalg.lapack import dgeqrf
 
     return dgeqrf(*args, **kwargs)
+
+
+def _put(a: np.ndarray, col: int, block: np.ndarray) -> None:
+    """``a[:, col : col + k] = [Re block; Im block]`` for a complex ``block`` (nf, k)."""
+    nf, k = block.shape
+    a[:nf, col : col + k] = block.real
+    a[nf:, col : col + k] = block.imag
 
 
 def fit_residues(
