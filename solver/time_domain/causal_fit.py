@@ -27,7 +27,7 @@ import numpy as np
 
 from solver.interfaces import TrackModel
 from solver.time_domain.rational import DiscreteModel, fit_discrete, foh_taps
-from solver.time_domain.vector_fit import PoleResidueModel, fit_residues, vector_fit
+from solver.time_domain.vector_fit import PoleResidueModel, fit_residues, vector_fit_poles
 
 #: fit error bound (default) [-]
 FIT_TOLERANCE = 0.01
@@ -250,19 +250,20 @@ def fit_track(
     best: TrackFit | None = None
     best_key = (True, np.inf)
     for n_poles in [n for n in POLE_COUNTS if n >= min_poles] or POLE_COUNTS[-1:]:
-        model = vector_fit(freq, response, n_poles, weight, ITERATIONS, f_start, constant=False)
-        point = fit_residues(freq, exact, model.poles, w_point, constant=True)
+        poles = vector_fit_poles(freq, response, n_poles, weight, ITERATIONS, f_start,
+                                 constant=False)  # fmt: skip
+        point = fit_residues(freq, exact, poles, w_point, constant=True)
         if np.any(point.constant < 0.0):  # a negative direct term is no mass or spring
-            point = fit_residues(freq, exact, model.poles, w_point, constant=False)
+            point = fit_residues(freq, exact, poles, w_point, constant=False)
         # lag 0 at least the first-order-hold current-step compliance of the continuous
         # model, int g(s) (1 - s / dt) ds over the first step (rational.foh_taps)
         floor = foh_taps(point, dt, 1)[0]
-        discrete, zero, zero_w = _passive_discrete(freq, exact, model.poles, dt, w_point,
+        discrete, zero, zero_w = _passive_discrete(freq, exact, point.poles, dt, w_point,
                                                    floor)  # fmt: skip
         err = float(np.max(point_error(discrete, freq[in_band], exact[in_band])))
         if response.shape[1] > pick.size:  # transfers, against the point peak in band
             tr = response[:, pick.size :]
-            tr_model = fit_discrete(freq, tr, model.poles, dt, weight[:, pick.size])
+            tr_model = fit_discrete(freq, tr, point.poles, dt, weight[:, pick.size])
             miss = np.max(np.abs(tr_model(freq[in_band]) - tr[in_band]), axis=0)
             err = max(err, float(np.max(miss)) / float(np.max(np.abs(exact[in_band]))))
         c_err = float(np.max(point_error(point, freq[in_band], exact[in_band])))

@@ -255,21 +255,42 @@ def vector_fit(
     ``n_poles`` (even: complex pairs from :func:`starting_poles` over ``f_start``, default
     the band); ``weight`` (nf, m) or (nf,) least-squares weights (default uniform);
     ``iterations`` pole relocations; ``real_fraction`` of the starting poles real.
-    Returns the stable model with its final residues.
+    Returns the stable model with its final residues (:func:`vector_fit_poles` the poles
+    alone).
     """
     frequency = np.asarray(frequency, dtype=float)
     response = np.asarray(response, dtype=complex).reshape(frequency.size, -1)
+    weight = _weights(weight, frequency.size, response.shape)
+    poles = vector_fit_poles(frequency, response, n_poles, weight, iterations, f_start,
+                             constant, real_fraction)  # fmt: skip
+    return fit_residues(frequency, response, poles, weight if weight.shape[1] > 1 else
+                        weight[:, 0], constant)  # fmt: skip
+
+
+def _weights(weight: np.ndarray | None, nf: int, shape: tuple[int, ...]) -> np.ndarray:
+    """Least-squares weights broadcast to ``shape`` (nf, m) (``None``: uniform)."""
     if weight is None:
-        weight = np.ones(response.shape)
-    weight = np.broadcast_to(np.asarray(weight, dtype=float).reshape(frequency.size, -1),
-                             response.shape)  # fmt: skip
+        return np.ones(shape)
+    return np.broadcast_to(np.asarray(weight, dtype=float).reshape(nf, -1), shape)
+
+
+def vector_fit_poles(
+    frequency: np.ndarray, response: np.ndarray, n_poles: int, weight: np.ndarray | None = None,
+    iterations: int = 12, f_start: tuple[float, float] | None = None, constant: bool = True,
+    real_fraction: float = 0.0,
+) -> np.ndarray:  # fmt: skip
+    """The stable poles [rad/s] of :func:`vector_fit` (same arguments), without the final
+    residues (for a caller that fits its own residues with them: one least-squares
+    solve per response saved)."""
+    frequency = np.asarray(frequency, dtype=float)
+    response = np.asarray(response, dtype=complex).reshape(frequency.size, -1)
+    weight = _weights(weight, frequency.size, response.shape)
     f_lo, f_hi = f_start or (max(frequency.min(), 1e-3 * frequency.max()), frequency.max())
     n_real = int(round(real_fraction * n_poles))
     poles = starting_poles(f_lo, f_hi, max(1, (n_poles - n_real) // 2), n_real=n_real)
     for _ in range(iterations):
         poles = relocate_poles(frequency, response, weight, poles, constant)
-    return fit_residues(frequency, response, poles, weight if weight.shape[1] > 1 else
-                        weight[:, 0], constant)  # fmt: skip
+    return poles
 
 
 def fit_error(model: PoleResidueModel, frequency: np.ndarray, response: np.ndarray,
