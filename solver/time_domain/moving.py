@@ -258,9 +258,10 @@ def fitted_kernels(
             # the point receptance is large); its lag-0 column's direct term (the point
             # model's for the wheel itself) for all its columns, so its lags agree
             weight = group_weight(fit, p, alpha[:, d, 0])
-            c0 = fit_discrete(fit.frequency, alpha[:, d, 0], fit.poles, dt, weight).constant
-            if distances[d] == 0.0:
+            if distances[d] == 0.0:  # the wheel itself: the point model's direct term
                 c0 = fit.discrete.constant[p : p + 1]
+            else:
+                c0 = fit_discrete(fit.frequency, alpha[:, d, 0], fit.poles, dt, weight).constant
             model = fit_discrete(
                 fit.frequency, alpha[:, d], fit.poles, dt, weight, np.repeat(c0, grid.size),
                 fit.passive_frequency, fit.passive_weight,
