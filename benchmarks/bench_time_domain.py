@@ -22,7 +22,9 @@ tree in turn in one run: the loop's steps per CPU second (one wheel, 10^5 steps,
 best of three; in a child process of that tree's ``.venv`` importing its ``solver``,
 ``--loop-only --tree TREE``), ``railvib run`` end to end as ``--e2e``, and the start-up
 of a small frequency-domain run (``metro_slab_steel_wheel``: CPU before the solver and
-in all, :mod:`bench_startup`). Report ``uptime`` beside the figures.
+in all, :mod:`bench_startup`). Report ``uptime`` beside the figures. ``--repeat N`` (with
+``--e2e`` or ``--compare``): the end-to-end runs N times, trees in turn, the least CPU
+time of each (on a loaded machine single runs scatter by +-20 %).
 """
 
 from __future__ import annotations
@@ -136,8 +138,10 @@ def _long_scenario(folder: Path) -> Path:
     return path
 
 
-def end_to_end(trees: list[str]) -> None:
-    """CPU and wall time of ``railvib run`` of ballasted_flat_300kmh in each tree."""
+def end_to_end(trees: list[str], repeat: int = 1) -> None:
+    """CPU and wall time of ``railvib run`` of ballasted_flat_300kmh in each tree; with
+    ``repeat`` > 1 the trees run in turn that many times and the least CPU time (and its
+    run's wall time) is printed (the machine is shared)."""
     import json
     import tempfile
 
@@ -145,13 +149,19 @@ def end_to_end(trees: list[str]) -> None:
     runs = [("30 m", SCENARIOS / "ballasted_flat_300kmh.json"),
             (LONG_TRACK, _long_scenario(folder))]  # fmt: skip
     print(f"{'railvib run ballasted_flat_300kmh':<34} {'CPU s':>7} {'wall s':>7} {'steps':>7}"
-          f" {'steps/CPU s':>12}")  # fmt: skip
+          f" {'steps/CPU s':>12}" + (f"  (least of {repeat})" if repeat > 1 else ""))  # fmt: skip
     for label, scenario in runs:
+        best: dict[str, tuple[float, float, int]] = {}
+        for _ in range(repeat):
+            for tree in trees:
+                out = folder / "result.json"
+                cpu, wall, _ = _child_cpu([str(Path(tree) / ".venv" / "bin" / "railvib"), "run",
+                                           str(scenario), "-o", str(out), "-q"])  # fmt: skip
+                steps = json.loads(out.read_text())["summary"].get("time_domain_steps", 0)
+                if tree not in best or cpu < best[tree][0]:
+                    best[tree] = (cpu, wall, steps)
         for tree in trees:
-            out = folder / "result.json"
-            cpu, wall, _ = _child_cpu([str(Path(tree) / ".venv" / "bin" / "railvib"), "run",
-                                       str(scenario), "-o", str(out), "-q"])  # fmt: skip
-            steps = json.loads(out.read_text())["summary"].get("time_domain_steps", 0)
+            cpu, wall, steps = best[tree]
             name = f"{label}, {tree}"
             print(f"{name:<34} {cpu:>7.2f} {wall:>7.2f} {steps:>7d} {steps / cpu:>12.3g}",
                   flush=True)  # fmt: skip
@@ -172,7 +182,7 @@ def loop_only() -> None:
     print(f"loop_steps_per_s {best:.4g}")
 
 
-def compare(trees: list[str]) -> None:
+def compare(trees: list[str], repeat: int = 1) -> None:
     """Loop, end-to-end and start-up figures of each tree, one after the other."""
     print(f"{'loop (one wheel, 1e5 steps)':<34} {'steps/CPU s':>12}")
     for tree in trees:
@@ -181,7 +191,7 @@ def compare(trees: list[str]) -> None:
         rate = float(out.split("loop_steps_per_s")[1].split()[0])
         print(f"{tree:<34} {rate:>12.3g}", flush=True)
     print()
-    end_to_end(trees)
+    end_to_end(trees, repeat)
     print(f"\n{'start-up: railvib run metro_slab_steel_wheel (FD)':<50} {'CPU s':>7}")
     small = SCENARIOS / "metro_slab_steel_wheel.json"
     for tree in trees:
@@ -192,11 +202,16 @@ def compare(trees: list[str]) -> None:
 
 
 def main() -> None:
+    repeat = 1
+    if "--repeat" in sys.argv:  # --repeat N: end-to-end runs, the least of N each
+        at = sys.argv.index("--repeat")
+        repeat = int(sys.argv[at + 1])
+        del sys.argv[at : at + 2]
     if "--e2e" in sys.argv:
-        end_to_end(sys.argv[sys.argv.index("--e2e") + 1 :])
+        end_to_end(sys.argv[sys.argv.index("--e2e") + 1 :], repeat)
         return
     if "--compare" in sys.argv:
-        compare(sys.argv[sys.argv.index("--compare") + 1 :])
+        compare(sys.argv[sys.argv.index("--compare") + 1 :], repeat)
         return
     if "--loop-only" in sys.argv:
         loop_only()
