@@ -139,18 +139,29 @@ def relocate_poles(
     offs = n + 1 if constant else n
     rows = []
     scale = 0.0
+    # each response's rows [w phi, (w), -w h phi, -w h], real and imaginary parts
+    # apart, written into one buffer (the values of concatenating the parts), then
+    # column-normalised into a Fortran-ordered one for LAPACK's QR (dgeqrf: the
+    # factorisation np.linalg.qr makes, without its copies; issue 11)
+    n_col = offs + n + 1
+    a = np.empty((2 * nf, n_col))
+    a_f = np.empty((2 * nf, n_col), order="F")
+    lwork = None
     for m in range(n_resp):
         w = weight[:, m][:, None]
         h = response[:, m][:, None]
-        parts = [w * phi]
+        _put(a, 0, w * phi)
         if constant:
-            parts.append(w)
-        parts += [-w * h * phi, -w * h]
-        a = np.concatenate(parts, axis=1)
-        a = np.concatenate([a.real, a.imag], axis=0)
+            a[:nf, n], a[nf:, n] = w[:, 0], 0.0
+        wh = -w * h
+        _put(a, offs, wh * phi)
+        _put(a, offs + n, wh)
         norms = np.linalg.norm(a, axis=0)
         norms[norms == 0.0] = 1.0
-        r = np.linalg.qr(a / norms, mode="r")
+        np.divide(a, norms, out=a_f)
+        if lwork is None:
+            lwork = int(_geqrf(a_f, lwork=-1)[2][0])
+        r = np.triu(_geqrf(a_f, lwork=lwork, overwrite_a=1)[0][:n_col])
         rows.append(r[offs:, offs:] * norms[offs:])
         scale += float(np.sum((weight[:, m] * np.abs(response[:, m])) ** 2))
     scale = np.sqrt(scale) / nf
@@ -179,6 +190,21 @@ def relocate_poles(
     zeros = np.where(zeros.real == 0.0, zeros - 1e-6 * np.abs(zeros) - 1e-9, zeros)
     r2, c2 = _split(zeros)
     return _all_poles(np.sort(r2), c2[np.argsort(c2.imag)])
+
+
+def _geqrf(*args, **kwargs):
+    """LAPACK's dgeqrf (``scipy.linalg.lapack``: R above the diagonal, Householder
+    vectors below), imported on first use."""
+    from scipy.linalg.lapack import dgeqrf
+
+    return dgeqrf(*args, **kwargs)
+
+
+def _put(a: np.ndarray, col: int, block: np.ndarray) -> None:
+    """``a[:, col : col + k] = [Re block; Im block]`` for a complex ``block`` (nf, k)."""
+    nf, k = block.shape
+    a[:nf, col : col + k] = block.real
+    a[nf:, col : col + k] = block.imag
 
 
 def fit_residues(
@@ -229,21 +255,42 @@ def vector_fit(
     ``n_poles`` (even: complex pairs from :func:`starting_poles` over ``f_start``, default
     the band); ``weight`` (nf, m) or (nf,) least-squares weights (default uniform);
     ``iterations`` pole relocations; ``real_fraction`` of the starting poles real.
-    Returns the stable model with its final residues.
+    Returns the stable model with its final residues (:func:`vector_fit_poles` the poles
+    alone).
     """
     frequency = np.asarray(frequency, dtype=float)
     response = np.asarray(response, dtype=complex).reshape(frequency.size, -1)
+    weight = _weights(weight, frequency.size, response.shape)
+    poles = vector_fit_poles(frequency, response, n_poles, weight, iterations, f_start,
+                             constant, real_fraction)  # fmt: skip
+    return fit_residues(frequency, response, poles, weight if weight.shape[1] > 1 else
+                        weight[:, 0], constant)  # fmt: skip
+
+
+def _weights(weight: np.ndarray | None, nf: int, shape: tuple[int, ...]) -> np.ndarray:
+    """Least-squares weights broadcast to ``shape`` (nf, m) (``None``: uniform)."""
     if weight is None:
-        weight = np.ones(response.shape)
-    weight = np.broadcast_to(np.asarray(weight, dtype=float).reshape(frequency.size, -1),
-                             response.shape)  # fmt: skip
+        return np.ones(shape)
+    return np.broadcast_to(np.asarray(weight, dtype=float).reshape(nf, -1), shape)
+
+
+def vector_fit_poles(
+    frequency: np.ndarray, response: np.ndarray, n_poles: int, weight: np.ndarray | None = None,
+    iterations: int = 12, f_start: tuple[float, float] | None = None, constant: bool = True,
+    real_fraction: float = 0.0,
+) -> np.ndarray:  # fmt: skip
+    """The stable poles [rad/s] of :func:`vector_fit` (same arguments), without the final
+    residues (for a caller that fits its own residues with them: one least-squares
+    solve per response saved)."""
+    frequency = np.asarray(frequency, dtype=float)
+    response = np.asarray(response, dtype=complex).reshape(frequency.size, -1)
+    weight = _weights(weight, frequency.size, response.shape)
     f_lo, f_hi = f_start or (max(frequency.min(), 1e-3 * frequency.max()), frequency.max())
     n_real = int(round(real_fraction * n_poles))
     poles = starting_poles(f_lo, f_hi, max(1, (n_poles - n_real) // 2), n_real=n_real)
     for _ in range(iterations):
         poles = relocate_poles(frequency, response, weight, poles, constant)
-    return fit_residues(frequency, response, poles, weight if weight.shape[1] > 1 else
-                        weight[:, 0], constant)  # fmt: skip
+    return poles
 
 
 def fit_error(model: PoleResidueModel, frequency: np.ndarray, response: np.ndarray,
