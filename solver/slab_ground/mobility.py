@@ -167,11 +167,15 @@ def panel_overlaps(modes: PlateModes, quadrature: RadialQuadrature, angular_fact
 
     ``A_ij(k) = int_0^2pi Phi^_i Phi^_j dtheta`` on the panel's own angular grid: the
     midpoint rule on a quarter circle (= the trapezoidal rule on the full circle, the
-    transforms' parities), ``angular_points(k_top, diagonal)`` points."""
+    transforms' parities), ``angular_points(k_top, diagonal)`` points. Per node the
+    symmetric product is one BLAS ``dsyrk`` (half a general product's work), and its
+    triangle is gathered by :func:`packed_index` (bitwise the same as ``p @ p.T``)."""
+    from scipy.linalg.blas import dsyrk
+
     diagonal = float(np.hypot(modes.length, modes.width))
     n_all = np.arange(int(modes.n.max()) + 1)
     m_all = np.arange(int(modes.m.max()) + 1)
-    packs = [np.triu_indices(c.size) for c in modes.classes]
+    packs = [packed_index(c.size)[0] for c in modes.classes]
     for nodes, k_top in _panel_batches(quadrature):
         nq = angular_points(k_top, diagonal, angular_factor)
         theta = (np.arange(nq) + 0.5) * (0.5 * np.pi / nq)
@@ -185,9 +189,34 @@ def panel_overlaps(modes: PlateModes, quadrature: RadialQuadrature, angular_fact
                 packed.append(None)
                 continue
             p = xt[:, modes.n[idx]] * yt[:, modes.m[idx]]  # (G, nc, nq)
-            a = weight * (p @ np.swapaxes(p, 1, 2))
-            packed.append(a[:, packs[c][0], packs[c][1]])
+            out = np.empty((nodes.size, packs[c].size))
+            for g in range(nodes.size):
+                # lower triangle of weight p p^T (Fortran order): its transpose's upper
+                low = dsyrk(weight, p[g], lower=1)
+                np.take(low.T.reshape(-1), packs[c], out=out[g])
+            packed.append(out)
         yield nodes, packed
+
+
+def packed_index(nc: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices of a packed symmetric (nc, nc) matrix: ``upper`` (nc (nc + 1) / 2,),
+    the positions ``i nc + j`` of ``np.triu_indices(nc)`` (what packing gathers), and
+    ``full`` (nc nc,), for each entry (i, j) its place among the packed values (what
+    unpacking gathers: ``packed[..., full]``, one ``np.take`` instead of two scattered
+    assignments)."""
+    cached = _PACKED_INDEX.get(nc)
+    if cached is None:
+        iu, ju = np.triu_indices(nc)
+        full = np.empty((nc, nc), dtype=np.intp)
+        full[iu, ju] = full[ju, iu] = np.arange(iu.size)
+        cached = (iu * nc + ju, full.reshape(-1))
+        if len(_PACKED_INDEX) >= 16:  # a few slab levels at a time: bounded
+            _PACKED_INDEX.clear()
+        _PACKED_INDEX[nc] = cached
+    return cached
+
+
+_PACKED_INDEX: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def overlap_matrices(
@@ -203,17 +232,13 @@ def overlap_matrices(
     for nodes, packed in panel_overlaps(modes, quadrature, angular_factor):
         for c, a in enumerate(packed):
             if a is not None:
-                out[c][nodes] = a
+                out[c][nodes[0] : nodes[-1] + 1] = a  # a panel's nodes are contiguous
     return out
 
 
 def _unpack(packed: np.ndarray, nc: int) -> np.ndarray:
     """Symmetric (nf, nc, nc) from packed upper triangles (nf, nc (nc + 1) / 2)."""
-    iu = np.triu_indices(nc)
-    g = np.empty((packed.shape[0], nc, nc), dtype=packed.dtype)
-    g[:, iu[0], iu[1]] = packed
-    g[:, iu[1], iu[0]] = packed
-    return g
+    return np.take(packed, packed_index(nc)[1], axis=1).reshape(packed.shape[0], nc, nc)
 
 
 def _weighted(weights: np.ndarray, a: np.ndarray) -> np.ndarray:

@@ -248,11 +248,12 @@ class SlabGround:
                     continue
                 p = plate * kk4[idx][None, :] - self.mass_per_area * omega2[:, None]
                 mat = p[:, :, None] * gamma
-                mat[:, np.arange(idx.size), np.arange(idx.size)] += norm[idx][None, :]
+                mat.reshape(f.size, -1)[:, :: idx.size + 1] += norm[idx][None, :]  # diagonal
                 b = np.broadcast_to(rhs[np.ix_(idx, cols)], (f.size, idx.size, cols.size))
                 s_c = np.linalg.solve(mat, b)
-                s[:, idx[:, None], cols[None, :]] = s_c
-                q[:, idx[:, None], cols[None, :]] = (gamma @ s_c) / norm[idx][None, :, None]
+                block = _block(idx, cols)
+                s[block] = s_c
+                q[block] = (gamma @ s_c) / norm[idx][None, :, None]
             yield slice(start, start + f.size), q, s
 
     def point_receptance(self, frequency: np.ndarray, x: float, y: float) -> np.ndarray:
@@ -349,3 +350,24 @@ class SlabGround:
                 bs = s @ np.swapaxes(b[sel], 1, 2)  # (npts, nf, nnodes)
                 out[:, np.flatnonzero(off)[sel]] = np.einsum("fl,pfl->fp", c, bs)
         return out
+
+
+def _block(rows: np.ndarray, cols: np.ndarray) -> tuple:
+    """The index of the (rows, cols) block of a stacked (nf, nm, nr) array: slices where the
+    indices are evenly spaced (a parity class's modes are contiguous, its line loads every
+    other x-mode number), so the block is a strided view instead of a gathered copy."""
+    r, c = _as_slice(rows), _as_slice(cols)
+    if r is None or c is None:
+        return (slice(None), rows[:, None], cols[None, :])
+    return (slice(None), r, c)
+
+
+def _as_slice(index: np.ndarray) -> slice | None:
+    """``index`` (ascending, distinct) as an equal slice, or ``None`` if it is not evenly
+    spaced."""
+    if index.size == 1:
+        return slice(int(index[0]), int(index[0]) + 1)
+    step = int(index[1] - index[0])
+    if step <= 0 or np.any(np.diff(index) != step):
+        return None
+    return slice(int(index[0]), int(index[-1]) + 1, step)
