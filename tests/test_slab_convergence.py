@@ -70,6 +70,20 @@ def _reference_point(medium: Medium, f: np.ndarray) -> np.ndarray:
     )
 
 
+@pytest.fixture(scope="module")
+def stiff_reference() -> tuple[np.ndarray, np.ndarray]:
+    """The stiff-ground scenario's check frequencies [Hz] and the 9x-mode plain reference
+    there [m/N] (:func:`_reference_point`, ~10 s of CPU: 2204 modes), computed once for
+    the tests that read it (one xdist group, :data:`reads_stiff_reference`)."""
+    f = convergence.check_frequencies(_scenario(STIFF).analysis.frequencies)
+    return f, _reference_point(STIFF, f)
+
+
+#: the tests that read ``stiff_reference`` run in one xdist worker (each worker that ran
+#: one of them would compute it again)
+reads_stiff_reference = pytest.mark.xdist_group("test_slab_convergence.stiff_reference")
+
+
 def test_point_receptance_is_the_slabs_point_force_response():
     """slab.point_receptance is X^T H X on the rail line: it must equal the plate/ground
     solve with the point force's own modal load (SlabGround.point_receptance, an
@@ -81,8 +95,9 @@ def test_point_receptance_is_the_slabs_point_force_response():
     assert np.allclose(mine, ref, rtol=1e-10, atol=0.0)
 
 
-@pytest.mark.slow(cpu_s=24.0)  # measured: scheduled among the first (tests/conftest.py)
-def test_stiff_ground_point_receptance_is_caught_and_refined():
+@reads_stiff_reference
+@pytest.mark.slow(cpu_s=13.0)  # measured with the reference's ~10 s (tests/conftest.py)
+def test_stiff_ground_point_receptance_is_caught_and_refined(stiff_reference):
     """Issue 11: on stiff ground (Cs 800 m/s) the slab's plain modal sum (no residual
     flexibility) at the defaults is ~0.6 dB off at the point (it converges as K_m^-2:
     measured -0.53 dB against 9x the modes); the check must catch it (estimate > 0.5 dB
@@ -90,9 +105,8 @@ def test_stiff_ground_point_receptance_is_caught_and_refined():
     reference, with an estimate that bounds the true error within a factor of two
     (Richardson)."""
     scenario = _scenario(STIFF)
-    f = convergence.check_frequencies(scenario.analysis.frequencies)
+    f, ref = stiff_reference
     plain = build_slab_on_ground(scenario, PLAIN, check_convergence=False)
-    ref = _reference_point(STIFF, f)
     error_default = np.abs(20 * np.log10(np.abs(plain.rail_line_point_receptance(f, 0.5) / ref)))
     assert error_default.max() > 0.5
     model = build_slab_on_ground(scenario, PLAIN)
@@ -114,18 +128,19 @@ def _per_output(c: dict) -> dict[str, float]:
     )
 
 
-@pytest.mark.slow
-def test_stiff_ground_point_receptance_is_vouched_for_at_the_defaults_with_the_residual():
+@reads_stiff_reference
+@pytest.mark.slow(cpu_s=1.0)  # measured beside the reference's first reader (alone ~12 s)
+def test_stiff_ground_point_receptance_is_vouched_for_at_the_defaults_with_the_residual(
+    stiff_reference,
+):
     """With the omitted modes' residual flexibility (solver.slab_ground.residual) the
     stiff-ground point receptance at the defaults is within 0.1 dB of the plain 9x
     reference (measured 0.066 dB, which is the reference's own truncation error: against
     the Richardson extrapolation of the plain 4x and 9x sums the corrected defaults are
     within 0.004 dB, the plain defaults 0.59 dB off); the check vouches for it without
     refining (estimate 0.002 dB) at the cost of the defaults' modes (~1 s CPU)."""
-    scenario = _scenario(STIFF)
-    f = convergence.check_frequencies(scenario.analysis.frequencies)
-    model = build_slab_on_ground(scenario)
-    ref = _reference_point(STIFF, f)
+    f, ref = stiff_reference
+    model = build_slab_on_ground(_scenario(STIFF))
     error = np.abs(20 * np.log10(np.abs(model.rail_line_point_receptance(f, 0.5) / ref)))
     assert error.max() < 0.1
     c = model.convergence
