@@ -282,10 +282,16 @@ def mobility_by_panel(
     [m^5/N] per class summed over groups of about ``PANEL_GROUP_NODES`` radial nodes as
     :func:`panel_overlaps` yields them, for ``weights`` (nf, nnodes) of a few
     frequencies (memory O((nf + PANEL_GROUP_NODES) nc^2) instead of O(nnodes nc^2); the
-    same sum, so the same values to round-off)."""
+    same sum, so the same values to round-off). The real and imaginary parts of the
+    weights are one real matrix (as :func:`_weighted`), and each group's product is
+    added to the running sums by BLAS ``dgemm`` itself (``beta = 1``): no temporary per
+    group."""
+    from scipy.linalg.blas import dgemm
+
     nf = weights.shape[0]
+    stacked = np.asfortranarray(np.concatenate([weights.real, weights.imag], axis=0))
     sizes = [c.size * (c.size + 1) // 2 for c in modes.classes]
-    sums = [np.zeros((nf, n), dtype=complex) for n in sizes]
+    sums = [np.zeros((2 * nf, n), order="F") for n in sizes]  # real parts, then imaginary
     order = quadrature.reference_nodes.size
     rows = max(order, PANEL_GROUP_NODES - PANEL_GROUP_NODES % order)
     buffers = [np.empty((rows, n)) for n in sizes]
@@ -294,9 +300,10 @@ def mobility_by_panel(
     def flush() -> None:
         if held:
             nodes = np.concatenate(held)
+            w = np.asfortranarray(stacked[:, nodes])
             for total, buffer in zip(sums, buffers, strict=True):
-                if buffer.shape[1]:
-                    total += _weighted(weights[:, nodes], buffer[: nodes.size])
+                if buffer.shape[1]:  # total += w @ buffer, in place (buffer^T is Fortran)
+                    dgemm(1.0, w, buffer[: nodes.size].T, 1.0, total, trans_b=1, overwrite_c=1)
             held.clear()
 
     for nodes, packed in panel_overlaps(modes, quadrature, angular_factor):
@@ -308,7 +315,7 @@ def mobility_by_panel(
         if start + 2 * nodes.size > rows:
             flush()
     flush()
-    return [_unpack(g, c.size) for g, c in zip(sums, modes.classes, strict=True)]
+    return [_unpack(g[:nf] + 1j * g[nf:], c.size) for g, c in zip(sums, modes.classes, strict=True)]
 
 
 def receiver_transforms(
