@@ -201,7 +201,7 @@ def test_an_off_slab_receiver_beyond_the_modes_rayleigh_resolution_drives_the_re
     assert not model.warnings
 
 
-@pytest.mark.slow
+@pytest.mark.slow(cpu_s=1.0)  # measured 0.8 s (two stiff-ground builds)
 def test_bounded_cost_warns(monkeypatch):
     """Beyond the bound the model stops and says so: the stiff case (plain modal sum)
     allowed no refinement keeps the defaults and warns that it did not converge, naming the output,
