@@ -167,11 +167,15 @@ def panel_overlaps(modes: PlateModes, quadrature: RadialQuadrature, angular_fact
 
     ``A_ij(k) = int_0^2pi Phi^_i Phi^_j dtheta`` on the panel's own angular grid: the
     midpoint rule on a quarter circle (= the trapezoidal rule on the full circle, the
-    transforms' parities), ``angular_points(k_top, diagonal)`` points."""
+    transforms' parities), ``angular_points(k_top, diagonal)`` points. Per node the
+    symmetric product is one BLAS ``dsyrk`` (half a general product's work), and its
+    triangle is gathered by :func:`packed_index` (bitwise the same as ``p @ p.T``)."""
+    from scipy.linalg.blas import dsyrk
+
     diagonal = float(np.hypot(modes.length, modes.width))
     n_all = np.arange(int(modes.n.max()) + 1)
     m_all = np.arange(int(modes.m.max()) + 1)
-    packs = [np.triu_indices(c.size) for c in modes.classes]
+    packs = [packed_index(c.size)[0] for c in modes.classes]
     for nodes, k_top in _panel_batches(quadrature):
         nq = angular_points(k_top, diagonal, angular_factor)
         theta = (np.arange(nq) + 0.5) * (0.5 * np.pi / nq)
@@ -185,9 +189,34 @@ def panel_overlaps(modes: PlateModes, quadrature: RadialQuadrature, angular_fact
                 packed.append(None)
                 continue
             p = xt[:, modes.n[idx]] * yt[:, modes.m[idx]]  # (G, nc, nq)
-            a = weight * (p @ np.swapaxes(p, 1, 2))
-            packed.append(a[:, packs[c][0], packs[c][1]])
+            out = np.empty((nodes.size, packs[c].size))
+            for g in range(nodes.size):
+                # lower triangle of weight p p^T (Fortran order): its transpose's upper
+                low = dsyrk(weight, p[g], lower=1)
+                np.take(low.T.reshape(-1), packs[c], out=out[g])
+            packed.append(out)
         yield nodes, packed
+
+
+def packed_index(nc: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices of a packed symmetric (nc, nc) matrix: ``upper`` (nc (nc + 1) / 2,),
+    the positions ``i nc + j`` of ``np.triu_indices(nc)`` (what packing gathers), and
+    ``full`` (nc nc,), for each entry (i, j) its place among the packed values (what
+    unpacking gathers: ``packed[..., full]``, one ``np.take`` instead of two scattered
+    assignments)."""
+    cached = _PACKED_INDEX.get(nc)
+    if cached is None:
+        iu, ju = np.triu_indices(nc)
+        full = np.empty((nc, nc), dtype=np.intp)
+        full[iu, ju] = full[ju, iu] = np.arange(iu.size)
+        cached = (iu * nc + ju, full.reshape(-1))
+        if len(_PACKED_INDEX) >= 16:  # a few slab levels at a time: bounded
+            _PACKED_INDEX.clear()
+        _PACKED_INDEX[nc] = cached
+    return cached
+
+
+_PACKED_INDEX: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def overlap_matrices(
@@ -203,17 +232,13 @@ def overlap_matrices(
     for nodes, packed in panel_overlaps(modes, quadrature, angular_factor):
         for c, a in enumerate(packed):
             if a is not None:
-                out[c][nodes] = a
+                out[c][nodes[0] : nodes[-1] + 1] = a  # a panel's nodes are contiguous
     return out
 
 
 def _unpack(packed: np.ndarray, nc: int) -> np.ndarray:
     """Symmetric (nf, nc, nc) from packed upper triangles (nf, nc (nc + 1) / 2)."""
-    iu = np.triu_indices(nc)
-    g = np.empty((packed.shape[0], nc, nc), dtype=packed.dtype)
-    g[:, iu[0], iu[1]] = packed
-    g[:, iu[1], iu[0]] = packed
-    return g
+    return np.take(packed, packed_index(nc)[1], axis=1).reshape(packed.shape[0], nc, nc)
 
 
 def _weighted(weights: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -257,10 +282,16 @@ def mobility_by_panel(
     [m^5/N] per class summed over groups of about ``PANEL_GROUP_NODES`` radial nodes as
     :func:`panel_overlaps` yields them, for ``weights`` (nf, nnodes) of a few
     frequencies (memory O((nf + PANEL_GROUP_NODES) nc^2) instead of O(nnodes nc^2); the
-    same sum, so the same values to round-off)."""
+    same sum, so the same values to round-off). The real and imaginary parts of the
+    weights are one real matrix (as :func:`_weighted`), and each group's product is
+    added to the running sums by BLAS ``dgemm`` itself (``beta = 1``): no temporary per
+    group."""
+    from scipy.linalg.blas import dgemm
+
     nf = weights.shape[0]
+    stacked = np.asfortranarray(np.concatenate([weights.real, weights.imag], axis=0))
     sizes = [c.size * (c.size + 1) // 2 for c in modes.classes]
-    sums = [np.zeros((nf, n), dtype=complex) for n in sizes]
+    sums = [np.zeros((2 * nf, n), order="F") for n in sizes]  # real parts, then imaginary
     order = quadrature.reference_nodes.size
     rows = max(order, PANEL_GROUP_NODES - PANEL_GROUP_NODES % order)
     buffers = [np.empty((rows, n)) for n in sizes]
@@ -269,9 +300,10 @@ def mobility_by_panel(
     def flush() -> None:
         if held:
             nodes = np.concatenate(held)
+            w = np.asfortranarray(stacked[:, nodes])
             for total, buffer in zip(sums, buffers, strict=True):
-                if buffer.shape[1]:
-                    total += _weighted(weights[:, nodes], buffer[: nodes.size])
+                if buffer.shape[1]:  # total += w @ buffer, in place (buffer^T is Fortran)
+                    dgemm(1.0, w, buffer[: nodes.size].T, 1.0, total, trans_b=1, overwrite_c=1)
             held.clear()
 
     for nodes, packed in panel_overlaps(modes, quadrature, angular_factor):
@@ -283,7 +315,7 @@ def mobility_by_panel(
         if start + 2 * nodes.size > rows:
             flush()
     flush()
-    return [_unpack(g, c.size) for g, c in zip(sums, modes.classes, strict=True)]
+    return [_unpack(g[:nf] + 1j * g[nf:], c.size) for g, c in zip(sums, modes.classes, strict=True)]
 
 
 def receiver_transforms(
