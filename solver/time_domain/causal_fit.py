@@ -35,6 +35,8 @@ FIT_TOLERANCE = 0.01
 FIT_LIMIT = 0.5
 #: pole counts tried in turn (complex pairs, so even)
 POLE_COUNTS = (12, 20, 30, 40, 60)
+#: more pole counts tried when a frequency-wise bound is asked (``local_tolerance``)
+LOCAL_POLE_COUNTS = (80, 100)
 #: vector-fitting iterations per pole count
 ITERATIONS = 10
 #: log-spaced points added to the analysis grid
@@ -91,6 +93,9 @@ class TrackFit:
     #: frequencies [Hz] and weights of the passivity rows ``Im H_d = 0``
     passive_frequency: np.ndarray
     passive_weight: np.ndarray
+    #: ``max_f |H_fit - H| / |H_point(f)|`` in band over the fitted receptances (point and
+    #: transfers; :func:`local_error`) [-]
+    local_max_error: float = float("nan")
 
     @property
     def poles(self) -> np.ndarray:
@@ -116,19 +121,34 @@ class TrackFit:
     @property
     def hysteretic(self) -> bool:
         """Whether the point receptance's loss angle stays finite towards 0 Hz (hysteretic
-        damping) instead of vanishing like ``w`` (viscous): at a tenth of the band's
-        lowest frequency it is more than half what it is there, and above
-        ``HYSTERETIC_ANGLE``."""
-        low, band = self.exact[1, 0], self.exact[int(np.argmax(self.in_band)), 0]
-        angle_low = abs(low.imag) / max(abs(low.real), 1e-300)
-        angle_band = abs(band.imag) / max(abs(band.real), 1e-300)
-        return bool(angle_low > HYSTERETIC_ANGLE and angle_low > 0.5 * angle_band)
+        damping) instead of vanishing like ``w`` (viscous): :func:`loss_angle_test`."""
+        return loss_angle_test(self.exact[1, 0], self.exact[int(np.argmax(self.in_band)), 0])
 
     @property
     def worst_position(self) -> float:
         """The kernel position [m] whose point receptance fits worst."""
         err = point_error(self.discrete, self.band, self.exact[self.in_band])
         return float(self.positions[int(np.argmax(err))])
+
+
+def loss_angle_test(low: complex, band: complex) -> bool:
+    """Whether a point receptance is hysteretic: its loss angle at a tenth of the band's
+    lowest frequency (``low`` [m/N]) is above ``HYSTERETIC_ANGLE`` and more than half
+    what it is at the band's lowest frequency (``band``); a viscous one vanishes like
+    ``w`` towards 0 Hz."""
+    angle_low = abs(low.imag) / max(abs(low.real), 1e-300)
+    angle_band = abs(band.imag) / max(abs(band.real), 1e-300)
+    return bool(angle_low > HYSTERETIC_ANGLE and angle_low > 0.5 * angle_band)
+
+
+def hysteretic_receptance(track: TrackModel, positions: np.ndarray,
+                          analysis_frequencies: np.ndarray, dt: float) -> bool:  # fmt: skip
+    """:attr:`TrackFit.hysteretic` of the point receptance at ``positions[0]`` [m] before
+    any fit (two receptance values on the fit grid, :func:`fit_band`)."""
+    freq, in_band, _ = fit_band(analysis_frequencies, dt)
+    x = float(positions[0])
+    pair = receptances(track, freq[[1, int(np.argmax(in_band))]], x, np.array([x]))[:, 0]
+    return loss_angle_test(pair[0], pair[1])
 
 
 @contextlib.contextmanager
@@ -213,6 +233,8 @@ def fit_track(
     tolerance: float = FIT_TOLERANCE,
     min_poles: int = 0,
     distances: np.ndarray | None = None,
+    local_tolerance: float | None = None,
+    local_floor: float = 0.0,
 ) -> TrackFit:
     """Poles for the receptances of ``track`` at load ``positions`` [m] (their point
     receptances), between wheels ``leads`` [m] apart and at ``distances`` [m] (transfer
@@ -223,7 +245,16 @@ def fit_track(
     Least-squares weights ``1 / (|H_point(f)| max|H_point|)^WEIGHT_POWER``: between
     uniform (the error against the peak) and ``1 / |H|`` (relative accuracy at every
     frequency, which the coupled wheel/rail response needs where the track is stiff);
-    the transfer receptances weighted by the point receptance at their load position."""
+    the transfer receptances weighted by the point receptance at their load position.
+
+    ``local_tolerance`` (a causal receptance: viscous or causal damping) also bounds the
+    error frequency by frequency, ``max_f |H_fit(f) - H(f)| / (|H_point(f)| +
+    local_floor)`` in band (:func:`local_error`, ``local_floor`` [m/N] the contact
+    compliance): the coupled wheel/rail force errs by about that (more near the contact
+    resonance), where the bound against the peak lets a receptance at 1-2 kHz, ten
+    times below its peak, be off by several per cent (the two-layer track's four-wheel
+    kernels: 10 % at 2 kHz with 40 poles). Up to ``LOCAL_POLE_COUNTS`` poles are tried;
+    the fit with the least ``max(error / tolerance, local / local_tolerance)`` is kept."""
     freq, in_band, w_full = fit_band(analysis_frequencies, dt)
     positions = np.asarray(positions, dtype=float)
     exact = np.column_stack(
@@ -249,7 +280,8 @@ def fit_track(
     f_start = (max(freq[1], freq[in_band][0] / 3.0), freq.max())
     best: TrackFit | None = None
     best_key = (True, np.inf)
-    for n_poles in [n for n in POLE_COUNTS if n >= min_poles] or POLE_COUNTS[-1:]:
+    counts = POLE_COUNTS + (LOCAL_POLE_COUNTS if local_tolerance is not None else ())
+    for n_poles in [n for n in counts if n >= min_poles] or counts[-1:]:
         model = vector_fit(freq, response, n_poles, weight, ITERATIONS, f_start, constant=False)
         point = fit_residues(freq, exact, model.poles, w_point, constant=True)
         if np.any(point.constant < 0.0):  # a negative direct term is no mass or spring
@@ -260,22 +292,34 @@ def fit_track(
         discrete, zero, zero_w = _passive_discrete(freq, exact, model.poles, dt, w_point,
                                                    floor)  # fmt: skip
         err = float(np.max(point_error(discrete, freq[in_band], exact[in_band])))
+        local = local_error(discrete(freq[in_band]) - exact[in_band], exact[in_band], local_floor)
         if response.shape[1] > pick.size:  # transfers, against the point peak in band
             tr = response[:, pick.size :]
             tr_model = fit_discrete(freq, tr, model.poles, dt, weight[:, pick.size])
-            miss = np.max(np.abs(tr_model(freq[in_band]) - tr[in_band]), axis=0)
+            diff = tr_model(freq[in_band]) - tr[in_band]
+            miss = np.max(np.abs(diff), axis=0)
             err = max(err, float(np.max(miss)) / float(np.max(np.abs(exact[in_band]))))
+            local = max(local, local_error(diff, exact[in_band, :1], local_floor))
+        score = err if local_tolerance is None else max(err / tolerance, local / local_tolerance)
         c_err = float(np.max(point_error(point, freq[in_band], exact[in_band])))
         bad = bool(gain(point, peak) > GAIN_LIMIT)
-        key = (bad, err if not bad else gain(point, peak))
+        key = (bad, score if not bad else gain(point, peak))
         if key < best_key:
             best = TrackFit(freq, in_band, w_point, point, discrete, exact, err, c_err,
-                            tolerance, positions, zero, zero_w)  # fmt: skip
+                            tolerance, positions, zero, zero_w, local)  # fmt: skip
             best_key = key
-        if err <= tolerance and not bad:
+        if score <= (tolerance if local_tolerance is None else 1.0) and not bad:
             break
     assert best is not None
     return best
+
+
+def local_error(diff: np.ndarray, point: np.ndarray, floor: float = 0.0) -> float:
+    """``max_f max_j |diff[f, j]| / (|point[f]| + floor)`` [-]: an error (nf, n) against
+    the point receptance (nf, 1) or (nf, n) at the same frequency [m/N], plus ``floor``
+    [m/N] (the contact's compliance, in series with the track: near an antiresonance of
+    the point receptance the coupled force does not see a small absolute error)."""
+    return float(np.max(np.abs(diff) / np.maximum(np.abs(point) + floor, 1e-300)))
 
 
 def _discrete_columns(freq, exact, poles, dt, weight, zero_imag=None, zero_weight=None,

@@ -308,6 +308,7 @@ def fitted_kernel_family(
     n_near: int = 0,
     progress: Callable[[float], None] | None = None,
     fitted_transfers: bool = False,
+    fallback: bool = True,
 ) -> KernelFamily:
     """The :class:`KernelFamily` of wheels at ``offsets`` [m] behind the leading one:
     each wheel's own moving kernel from the causal model ``fit`` (positions
@@ -320,7 +321,11 @@ def fitted_kernel_family(
     (whose poles the transfers then placed as well: :func:`~.causal_fit.fit_track`
     ``leads``): one pole set for the whole matrix, which its passivity enforcement
     (:mod:`.passivity`) perturbs.
-    Its ``causality`` is that of the transfer kernels used (0 for one wheel)."""
+    Without ``fallback``, the inverse-FFT transfers are kept whatever their causality
+    (the caller refits the poles with the transfers: with the point receptance's poles
+    alone, a transfer 7 m away on the ballasted track is off by 90 % of the point
+    receptance at 2 kHz).
+    Its ``causality`` is that of the transfer kernels used (0 for fitted ones)."""
     offsets = np.asarray(offsets, dtype=float)
     n_w = offsets.size
     n_pos = fit.positions.size
@@ -339,7 +344,7 @@ def fitted_kernel_family(
             t_tr, s_tr, causality = moving_kernels(
                 track, fit.positions, others, speed, fit.discrete.dt, n_taps, dx, n_near
             )
-        if causality > TRANSFER_CAUSALITY:  # not causal: the causal model's transfers
+        if fitted_transfers or (fallback and causality > TRANSFER_CAUSALITY):
             t_tr, s_tr = fitted_kernels(track, fit, others, speed, n_taps, dx, n_near)
             causality = 0.0
         # no instantaneous coupling between wheels metres apart (waves take

@@ -35,6 +35,7 @@ from solver.time_domain.causal_fit import (
     FIT_LIMIT,
     TrackFit,
     fit_track,
+    hysteretic_receptance,
     one_blas_thread,
 )
 from solver.time_domain.green import truncation_error
@@ -46,7 +47,7 @@ from solver.time_domain.loop import (
     run_fast,
     static_rail_displacement,
 )
-from solver.time_domain.moving import KernelFamily, fitted_kernel_family
+from solver.time_domain.moving import TRANSFER_CAUSALITY, KernelFamily, fitted_kernel_family
 from solver.time_domain.passivity import PassivityReport, enforce
 from solver.time_domain.stability import (
     LOAD_MARGIN,
@@ -73,6 +74,10 @@ KERNEL_LIMIT = 0.05
 MAX_KERNEL_VALUES = 2**24
 #: fewest taps of a kernel
 MIN_TAPS = 64
+#: in-band error of the causal model frequency by frequency, against the point
+#: receptance there, that a causal track's fit must reach (causal_fit.fit_track
+#: ``local_tolerance``) [-]
+LOCAL_TOLERANCE = 0.01
 #: transfer receptances that place the poles too, at these fractions of the distance the
 #: wheel travels over the kernel's length
 TRANSFER_FRACTIONS = np.array([0.1, 0.25, 0.5, 1.0])
@@ -189,8 +194,12 @@ def causal_kernels(
     positions: np.ndarray,
     period: float | None,
     progress: Progress,
+    contact_compliance: float = 0.0,
 ) -> tuple[TrackFit, KernelFamily, PassivityReport | None, float]:
     """The causal model of the track's receptances and its moving kernels.
+
+    ``contact_compliance`` [m/N] the linearised contact's (the floor of the fit's
+    frequency-wise error measure, :func:`~.causal_fit.local_error`).
 
     Returns the fit, the kernel family (several wheels: made passive,
     :func:`passive_family`), the passivity enforcement's report (``None`` for one
@@ -201,23 +210,69 @@ def causal_kernels(
     # between the wheels place the poles too (one pole set for the whole matrix,
     # Gustavsen & Semlyen 1999), their kernels come from the fit, and the matrix is made
     # passive (passive_family); without loss factors, as before (inverse-FFT transfers)
+    # unless those are not causal (TRANSFER_CAUSALITY), when the whole matrix is fitted
     damping = getattr(scenario.analysis, "damping", None)
     causal = bool(getattr(damping, "causal", False)) and bool(hysteretic_parts(scenario))
     multiport = offsets.size > 1 and causal
-    leads = np.unique(np.abs(offsets[None, :] - offsets[:, None])) if multiport else np.zeros(1)
+    every_lead = np.unique(np.abs(offsets[None, :] - offsets[:, None]))
+    leads = every_lead if multiport else np.zeros(1)
     freq = scenario.analysis.frequencies
-    n_values = offsets.size**2 * positions.size
-    fit = fit_track(track, positions, leads, freq, dt)
+    # a causal receptance (the causal damping model, or no hysteretic loss angle) is
+    # fitted frequency by frequency too (fit_track's local_tolerance); a hysteretic one
+    # cannot be (Bode), and keeps the bound against the peak alone
+    hysteretic = hysteretic_receptance(track, positions[:1], freq, dt)
+    local = LOCAL_TOLERANCE if causal or not hysteretic else None
+    args = (track, scenario, positions, dt, offsets.size**2 * positions.size)
+    fit, n_taps, tail = _pole_fit(*args, leads, local, contact_compliance)
     if offsets.size > 1 and not multiport and fit.hysteretic:  # loss factors in the model
-        multiport, leads = True, np.unique(np.abs(offsets[None, :] - offsets[:, None]))
-        fit = fit_track(track, positions, leads, freq, dt)
+        multiport = True
+        fit, n_taps, tail = _pole_fit(*args, every_lead, None, contact_compliance)
+    f_wave = min(0.5 / dt, WAVE_FREQUENCY)
+    dx = shortest_wavelength(scenario.track.rail, f_wave) / POINTS_PER_WAVELENGTH
+    n_near = int(np.ceil(NEAR_TIME / dt))
+
+    def family_of(fit: TrackFit, n_taps: int, fitted: bool) -> KernelFamily:
+        progress(0.05, f"moving Green's functions, {n_taps} taps")
+        return fitted_kernel_family(
+            track, fit, offsets, scenario.speed, n_taps, dx, period=period, n_near=n_near,
+            progress=lambda f: progress(0.05 + 0.25 * f, f"kernels, {n_taps} taps"),
+            fitted_transfers=fitted, fallback=False,
+        )  # fmt: skip
+
+    family = family_of(fit, n_taps, multiport)
+    if not multiport and family.causality > TRANSFER_CAUSALITY:
+        # the inverse-FFT transfers are not causal (band limitation of a transfer whose
+        # waves are still strong at the Nyquist frequency): their poles from the fit too
+        multiport = True
+        fit, n_taps, tail = _pole_fit(*args, every_lead, local, contact_compliance)
+        family = family_of(fit, n_taps, True)
+    passivity = None
+    if multiport:
+        progress(0.3, "passivity of the wheel-to-wheel kernels")
+        family, passivity = passive_family(family, offsets, fit, scenario.speed > 0.0)
+    return fit, family, passivity, tail
+
+
+def _pole_fit(
+    track: TrackModel, scenario: Scenario, positions: np.ndarray, dt: float, n_values: int,
+    leads: np.ndarray, local: float | None, floor: float,
+) -> tuple[TrackFit, int, float]:  # fmt: skip
+    """The causal fit (:func:`~.causal_fit.fit_track`) of the point receptances at
+    ``positions`` and the transfers ``leads`` [m] apart, refitted at speed with the
+    transfers the moving kernels read; its kernel length [taps] and the envelope left
+    there (:func:`kernel_length`, ``n_values`` kernels); refused when the fit or the
+    kernel's decay is beyond use."""
+    freq = scenario.analysis.frequencies
+    fit = fit_track(track, positions, leads, freq, dt, local_tolerance=local,
+                    local_floor=floor)  # fmt: skip
     if fit.error > FIT_LIMIT:
         raise ModelInputError(_fit_failure(fit))
     n_taps, tail = kernel_length(fit, n_values)
     if scenario.speed > 0.0:  # the poles must hold the transfers the moving kernels read
         travel = scenario.speed * dt * n_taps * TRANSFER_FRACTIONS
         fit = fit_track(track, positions, leads, freq, dt, min_poles=fit.point.n_poles,
-                        distances=travel)  # fmt: skip
+                        distances=travel, local_tolerance=local,
+                        local_floor=floor)  # fmt: skip
         if fit.error > FIT_LIMIT:
             raise ModelInputError(_fit_failure(fit))
         n_taps, tail = kernel_length(fit, n_values)
@@ -228,20 +283,7 @@ def causal_kernels(
             f"its slowest pole's term is still {tail:.2g} of its peak there; the track is "
             "(nearly) undamped"
         )
-    f_wave = min(0.5 / dt, WAVE_FREQUENCY)
-    dx = shortest_wavelength(scenario.track.rail, f_wave) / POINTS_PER_WAVELENGTH
-    n_near = int(np.ceil(NEAR_TIME / dt))
-    progress(0.05, f"moving Green's functions, {n_taps} taps")
-    family = fitted_kernel_family(
-        track, fit, offsets, scenario.speed, n_taps, dx, period=period, n_near=n_near,
-        progress=lambda f: progress(0.05 + 0.25 * f, f"kernels, {n_taps} taps"),
-        fitted_transfers=multiport,
-    )  # fmt: skip
-    passivity = None
-    if multiport:
-        progress(0.3, "passivity of the wheel-to-wheel kernels")
-        family, passivity = passive_family(family, offsets, fit, scenario.speed > 0.0)
-    return fit, family, passivity, tail
+    return fit, n_taps, tail
 
 
 def passive_family(
@@ -378,11 +420,16 @@ def excitation(
     if exc.roughness and step > 0.0:
         from solver.roughness import profile
 
+        # one grid length N for every wheel (the realisation is a function of absolute
+        # position for a given N, step and seed: roughness.profile), each wheel's grid
+        # starting at its own first position, so that its positions are nodes: a wheel
+        # a fraction of v dt off the leading wheel's grid would otherwise read the
+        # roughness linearly interpolated, (k v dt)^2 / 8 low at mid-node (-4.7 % at
+        # 10 samples per wavelength: 2 kHz at 20 kHz)
         n_grid = int(np.ceil((x.max() - x.min()) / step)) + 2
-        grid = x.min() + step * np.arange(n_grid)
-        along = profile(exc.roughness, grid, exc.random_seed)
         for i in range(x.shape[0]):
-            r[i] = np.interp(x[i], grid, along)
+            grid = x[i, 0] + step * np.arange(n_grid)
+            r[i] = np.interp(x[i], grid, profile(exc.roughness, grid, exc.random_seed))
     first = None
     flat = exc.wheel_flat
     if flat is not None:
@@ -508,8 +555,9 @@ def prepare(
     positions, period, x_start = _family_layout(scenario, run_length, track)
     with one_blas_thread():
         fit, family, passivity, tail = causal_kernels(
-            track, scenario, offsets, dt, positions, period, progress
-        )
+            track, scenario, offsets, dt, positions, period, progress,
+            1.0 / float(linear_contact_stiffness(c_h, float(np.max(p0)))),
+        )  # fmt: skip
         check_stability(scenario, track, vehicle, stepped, family, dt, c_h, p0)
     transfer_error = 0.0 if passivity is None else passivity.change
     n_taps = family.taps.shape[-1]
