@@ -5,9 +5,14 @@ frame, ``solver.track.moving.moving_matrix``); prints the error per line [%], th
 error, the passivity enforcement's figures and the CPU seconds of the set-up.
 
     .venv/bin/python benchmarks/td_multiwheel_accuracy.py metro_slab_steel_wheel causal \
-        [--speed "2 m/s"] [--one]
+        [--speed "2 m/s"] [--one | --offsets 0,2.475]
 
-``--one``: one 600 kg wheelset (75 kN) instead of the scenario's vehicle.
+``--one``: one 600 kg wheelset (75 kN) instead of the scenario's vehicle; ``--offsets``:
+600 kg wheelsets at these offsets [m]. On discrete supports the frequency domain is the
+stationary receptance matrix (railvib's there) at the wheels' positions in the middle of
+the steady window: a reference only for a slow train (``--speed "0.02 m/s"``; at speed
+the wheel passing sleepers is parametrically excited and the figures only say how far
+the stationary model is).
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ def main() -> None:
     ap.add_argument("damping", choices=["causal", "hysteretic"])
     ap.add_argument("--speed")
     ap.add_argument("--one", action="store_true")
+    ap.add_argument("--offsets")
     args = ap.parse_args()
     doc = json.loads((ROOT.parent / "shared" / "scenarios" / f"{args.scenario}.json").read_text())
     doc["analysis"]["damping"] = {"model": args.damping}
@@ -55,6 +61,8 @@ def main() -> None:
     track = build_track(sc)
     if args.one:
         vehicle = _Masses([0.0])
+    elif args.offsets:
+        vehicle = _Masses([float(d) for d in args.offsets.split(",")])
     elif sc.vehicle.model == "half_car":
         vehicle = build_vehicle(sc.vehicle)
     else:
@@ -65,7 +73,8 @@ def main() -> None:
     fit, rep = prep.fit, prep.passivity
     print(f"{args.scenario} {args.damping} {sc.speed:.3g} m/s, {len(vehicle.wheel_offsets)} "
           f"wheel(s): set-up {cpu:.1f} s CPU, fit error {100 * fit.error:.2f} % "
-          f"({fit.point.n_poles} poles), {prep.family.taps.shape[-1]} taps")  # fmt: skip
+          f"({fit.point.n_poles} poles; frequency-wise {100 * fit.local_max_error:.2g} %), "
+          f"{prep.family.taps.shape[-1]} taps")  # fmt: skip
     if rep is not None:
         print(f"  passivity: violation {rep.before:.2g} -> {rep.after:.2g} (below the band, "
               f"left: {rep.low:.2g}), change {100 * rep.change:.3f} %, {rep.iterations} "
@@ -82,10 +91,34 @@ def main() -> None:
     import tests.test_time_domain_multiwheel as mw
 
     mw.LINES = np.array(LINES)
-    want = _frequency_domain(sc, track, vehicle, prep.x[:, 0], amp)
+    if sc.track.support == "discrete":
+        want = _stationary(sc, track, vehicle, prep, amp, fs)
+    else:
+        want = _frequency_domain(sc, track, vehicle, prep.x[:, 0], amp)
     for k, f0 in enumerate(LINES):
         err = 100 * np.abs(got[k] / want[k] - 1.0)
         print(f"  {f0:6.0f} Hz: TD vs FD " + " ".join(f"{e:6.2f}" for e in err) + " %")
+
+
+def _stationary(sc, track, vehicle, prep, amp, fs):
+    """The frequency domain's forces (n_lines, nw) [N] with the stationary receptance
+    matrix at the wheels' positions in the middle of the steady window."""
+    from solver.contact import linear_contact_stiffness, scenario_hertz_constant
+    from solver.interaction import track_receptance_matrix
+
+    x_mid = prep.x[:, prep.x.shape[1] - int(0.5 * 0.25 * fs)]
+    a_t = track_receptance_matrix(track, np.array(LINES), x_mid)
+    m = vehicle.matrices()
+    dofs = np.asarray(m.contact_dofs)
+    p0 = np.asarray(vehicle.static_loads, dtype=float)
+    a_c = np.diag(1.0 / linear_contact_stiffness(scenario_hertz_constant(sc), p0))
+    out = []
+    for k, f0 in enumerate(LINES):
+        w = 2 * np.pi * f0
+        a_w = np.linalg.inv(m.stiffness + 1j * w * m.damping - w**2 * m.mass)[np.ix_(dofs, dofs)]
+        r = amp * np.exp(2j * np.pi * prep.x[:, 0] * f0 / sc.speed)
+        out.append(np.linalg.solve(a_t[k] + a_w + a_c, r))
+    return np.array(out)
 
 
 if __name__ == "__main__":

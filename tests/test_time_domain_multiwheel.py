@@ -114,10 +114,10 @@ def test_four_wheels_on_causal_damping_match_frequency_domain(causal_four):
     2 kHz, 10 nm): the steady forces of every wheel within 1 % of the frequency
     domain's, whose track is the moving-frame receptance (0.56 % worst measured; the
     stationary receptance is 3.8 % off at 630 Hz even at 2 m/s: the Doppler shift of the
-    rail waves between wheels metres apart). At 2 m/s rather than the scenario's 70 km/h:
-    there the kernels' transfers read at the travelled distances (fitted with the common
-    poles) miss the waves' phase winding above 1 kHz, 3.6-4.7 % at 2 kHz (measured,
-    within 0.9 % up to 630 Hz). On main the metro half car's four-wheel loop on causal
+    rail waves between wheels metres apart). At 2 m/s; the scenario's 70 km/h is
+    tests/test_time_domain_moving_wheels.py's (its 3.6-4.7 % at 2 kHz there was the
+    roughness read linearly interpolated by the wheels off the leading wheel's grid,
+    not the kernels: simulate.excitation). On main the metro half car's four-wheel loop on causal
     damping grew to ~5e10 N (inverse-FFT transfers beside the fitted point kernels: not
     a passive multi-port)."""
     name, sc, track, vehicle, prep = causal_four

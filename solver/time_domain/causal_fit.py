@@ -254,7 +254,8 @@ def fit_track(
     resonance), where the bound against the peak lets a receptance at 1-2 kHz, ten
     times below its peak, be off by several per cent (the two-layer track's four-wheel
     kernels: 10 % at 2 kHz with 40 poles). Up to ``LOCAL_POLE_COUNTS`` poles are tried;
-    the fit with the least ``max(error / tolerance, local / local_tolerance)`` is kept."""
+    among the fits within ``tolerance`` of the peak, the one with the least
+    ``max(error / tolerance, local / local_tolerance)`` is kept."""
     freq, in_band, w_full = fit_band(analysis_frequencies, dt)
     positions = np.asarray(positions, dtype=float)
     exact = np.column_stack(
@@ -279,9 +280,15 @@ def fit_track(
     w_point = w_full[:, None] / (np.maximum(np.abs(exact), 1e-12 * peak) * peak) ** WEIGHT_POWER
     f_start = (max(freq[1], freq[in_band][0] / 3.0), freq.max())
     best: TrackFit | None = None
-    best_key = (True, np.inf)
+    best_key: tuple = (True, True, np.inf)
     counts = POLE_COUNTS + (LOCAL_POLE_COUNTS if local_tolerance is not None else ())
     for n_poles in [n for n in counts if n >= min_poles] or counts[-1:]:
+        if (
+            n_poles in LOCAL_POLE_COUNTS
+            and best is not None
+            and (best_key[0] or best.error > tolerance)
+        ):
+            break  # more poles only for a fit good against the peak but not frequency-wise
         model = vector_fit(freq, response, n_poles, weight, ITERATIONS, f_start, constant=False)
         point = fit_residues(freq, exact, model.poles, w_point, constant=True)
         if np.any(point.constant < 0.0):  # a negative direct term is no mass or spring
@@ -303,7 +310,10 @@ def fit_track(
         score = err if local_tolerance is None else max(err / tolerance, local / local_tolerance)
         c_err = float(np.max(point_error(point, freq[in_band], exact[in_band])))
         bad = bool(gain(point, peak) > GAIN_LIMIT)
-        key = (bad, score if not bad else gain(point, peak))
+        # main's order (the error against the peak) until that bound holds, then the
+        # frequency-wise score among the fits that hold it
+        met = err <= tolerance
+        key = (bad, not met, (score if met else err) if not bad else gain(point, peak))
         if key < best_key:
             best = TrackFit(freq, in_band, w_point, point, discrete, exact, err, c_err,
                             tolerance, positions, zero, zero_w, local)  # fmt: skip

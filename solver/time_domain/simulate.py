@@ -217,11 +217,13 @@ def causal_kernels(
     every_lead = np.unique(np.abs(offsets[None, :] - offsets[:, None]))
     leads = every_lead if multiport else np.zeros(1)
     freq = scenario.analysis.frequencies
-    # a causal receptance (the causal damping model, or no hysteretic loss angle) is
-    # fitted frequency by frequency too (fit_track's local_tolerance); a hysteretic one
-    # cannot be (Bode), and keeps the bound against the peak alone
-    hysteretic = hysteretic_receptance(track, positions[:1], freq, dt)
-    local = LOCAL_TOLERANCE if causal or not hysteretic else None
+    # a causal receptance (the causal damping model; several wheels on a track without
+    # a hysteretic loss angle) is fitted frequency by frequency too (fit_track's
+    # local_tolerance); a hysteretic one cannot be (Bode), and keeps the bound against
+    # the peak alone, as one wheel on a viscous track does (ballasted_flat_300kmh: 30
+    # poles would become 60, its set-up 2.2 -> 4.9 s of CPU, for 2 kHz within 1 %)
+    viscous = offsets.size > 1 and not hysteretic_receptance(track, positions[:1], freq, dt)
+    local = LOCAL_TOLERANCE if causal or viscous else None
     args = (track, scenario, positions, dt, offsets.size**2 * positions.size)
     fit, n_taps, tail = _pole_fit(*args, leads, local, contact_compliance)
     if offsets.size > 1 and not multiport and fit.hysteretic:  # loss factors in the model
