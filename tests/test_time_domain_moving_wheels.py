@@ -76,7 +76,8 @@ def _moving_error(name, speed=None, one=False):
 
 def _stationary_error(name, model, offsets):
     """TD vs FD [-] (n_lines, nw) on the discrete track of ``name`` at ``SLOW``: the
-    stationary receptance matrix at the wheels' positions in the middle of the window."""
+    stationary receptance matrix at the wheels' positions in the middle of the window;
+    and the prepared run."""
     from solver.chain import build_track
     from solver.interaction import track_receptance_matrix
 
@@ -95,7 +96,7 @@ def _stationary_error(name, model, offsets):
         a_w = -m.mass / m.mass[0, 0] ** 2 / (2 * np.pi * f0) ** 2  # free masses
         r = AMPLITUDE * np.exp(2j * np.pi * prep.x[:, 0] * f0 / sc.speed)
         want.append(np.linalg.solve(a_t[k] + a_w + a_c, r))
-    return np.abs(got / np.array(want) - 1.0)
+    return np.abs(got / np.array(want) - 1.0), prep
 
 
 def test_a_wheel_off_the_leading_wheels_grid_reads_the_roughness_itself():
@@ -116,7 +117,7 @@ def test_a_wheel_off_the_leading_wheels_grid_reads_the_roughness_itself():
     np.testing.assert_allclose(r, 1e-8 * np.cos(2 * np.pi * x / wavelength), rtol=0, atol=1e-17)
 
 
-@pytest.mark.slow(cpu_s=9)
+@pytest.mark.slow(cpu_s=4)
 def test_metro_half_car_at_its_speed_matches_frequency_domain():
     """The metro half car (wheels at 0, 2.5, 15.7, 18.2 m) at the scenario's 70 km/h on
     its slab track with causal damping: every wheel within 1 % of the moving-frame
@@ -125,7 +126,7 @@ def test_metro_half_car_at_its_speed_matches_frequency_domain():
     assert np.max(_moving_error("metro_slab_steel_wheel")) < 0.01
 
 
-@pytest.mark.slow(cpu_s=6)
+@pytest.mark.slow(cpu_s=4)
 def test_one_wheel_on_the_two_layer_track_at_its_speed_matches_frequency_domain():
     """One 600 kg wheelset at the scenario's 100 km/h on the two-layer ballasted track
     (Timoshenko rail, pads eta 0.25, ballast eta 1.0) with causal damping: within 1 %
@@ -135,7 +136,7 @@ def test_one_wheel_on_the_two_layer_track_at_its_speed_matches_frequency_domain(
     assert np.max(_moving_error("ballasted_two_layer_continuous", one=True)) < 0.01
 
 
-@pytest.mark.slow(cpu_s=20)
+@pytest.mark.slow(cpu_s=13)
 def test_four_wheels_on_the_two_layer_track_slowly_match_frequency_domain():
     """Four wheelsets (0, 2.5, 12, 14.5 m) at 2 m/s on the two-layer track, causal
     damping: within 1 % (0.31 % measured; main 9.8 % at 2 kHz, its 40-pole transfers 12-
@@ -143,32 +144,43 @@ def test_four_wheels_on_the_two_layer_track_slowly_match_frequency_domain():
     assert np.max(_moving_error("ballasted_two_layer_continuous", speed="2 m/s")) < 0.01
 
 
-@pytest.mark.slow(cpu_s=40)
+@pytest.mark.slow(cpu_s=29)
 def test_four_wheels_on_the_two_layer_track_at_its_speed_match_frequency_domain():
     """Four wheelsets at the scenario's 100 km/h on the two-layer track, causal damping:
     within 1 % (0.44 % measured)."""
     assert np.max(_moving_error("ballasted_two_layer_continuous")) < 0.01
 
 
-@pytest.mark.slow(cpu_s=8)
-@pytest.mark.parametrize("n_wheels", [2, 4])
+@pytest.mark.parametrize(
+    "n_wheels",
+    [
+        pytest.param(2, marks=pytest.mark.slow(cpu_s=3)),
+        pytest.param(4, marks=pytest.mark.slow(cpu_s=12)),
+    ],
+)
 def test_wheels_on_the_ballasted_sleepers_match_frequency_domain(n_wheels):
     """Two and four wheelsets on the ballasted track of ``ballasted_flat_300kmh`` (rail
     on discrete pads, sleepers and ballast, viscous; its own damping), slowly: within
     1 % of the stationary receptance matrix of the sleeper lattice at the wheels'
     positions (0.8 % worst measured, at 20 Hz)."""
-    err = _stationary_error("ballasted_flat_300kmh", "hysteretic", BALLASTED_WHEELS[n_wheels])
+    err, prep = _stationary_error("ballasted_flat_300kmh", "hysteretic", BALLASTED_WHEELS[n_wheels])
     assert np.max(err) < 0.01
 
 
-@pytest.mark.slow(cpu_s=20)
-@pytest.mark.parametrize("n_wheels", [2, 4])
+@pytest.mark.parametrize(
+    "n_wheels",
+    [
+        pytest.param(2, marks=pytest.mark.slow(cpu_s=5)),
+        pytest.param(4, marks=pytest.mark.slow(cpu_s=25)),
+    ],
+)
 def test_wheels_on_the_slab_track_sleepers_match_frequency_domain(n_wheels):
     """Two and four wheelsets on the slab track of ``slab_track_flat_300kmh`` (rail on
     discrete pads and embedded sleepers over a slab beam on its support, eta 0.2),
     causal damping, slowly: within 1 % of the stationary receptance matrix."""
-    err = _stationary_error("slab_track_flat_300kmh", "causal", SLAB_WHEELS[n_wheels])
+    err, prep = _stationary_error("slab_track_flat_300kmh", "causal", SLAB_WHEELS[n_wheels])
     assert np.max(err) < 0.01
+    assert prep.passivity is not None and prep.passivity.passive
 
 
 @pytest.mark.parametrize("fraction", [0.3, 0.9])
@@ -191,3 +203,21 @@ def test_moving_frame_matrix_is_the_closed_form_for_several_loads(fraction):
     want = np.array([[[closed_form(w, v, d) for d in row] for row in lead] for w in 2 * np.pi * f])
     scale = np.abs(want[:, :1, :1])
     assert np.max(np.abs(a_t - want) / scale) < 1e-3
+
+
+@pytest.mark.slow(cpu_s=7)
+def test_transfers_not_causal_enough_are_refitted_with_their_own_poles(monkeypatch):
+    """Several wheels on a viscous track whose inverse-FFT transfer kernels count as not
+    causal (here every one: ``TRANSFER_CAUSALITY`` 0; on the ballasted track a transfer
+    7.3 m away measured 2.6 %, above the 2.5 % bound): the whole matrix is then fitted
+    with one pole set placed by the transfers too, and made passive (main fitted those
+    transfers with the point receptance's 12 poles: 90 % of the point receptance off at
+    2 kHz, forces 80-190 % off at 630 Hz-2 kHz); within 1 % of the stationary matrix."""
+    import importlib
+
+    sim = importlib.import_module("solver.time_domain.simulate")
+    monkeypatch.setattr(sim, "TRANSFER_CAUSALITY", 0.0)
+    err, prep = _stationary_error("ballasted_flat_300kmh", "hysteretic", BALLASTED_WHEELS[2])
+    assert prep.passivity is not None and prep.passivity.passive  # the whole matrix fitted
+    assert prep.family.causality == 0.0
+    assert np.max(err) < 0.01
