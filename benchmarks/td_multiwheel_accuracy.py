@@ -81,7 +81,9 @@ def main() -> None:
               f"rounds, {rep.cpu_s:.1f} s CPU")  # fmt: skip
     amp = 1e-8
     lines = tuple(sinusoid(sc.speed / f, amp) for f in LINES)
-    sc2 = dataclasses.replace(sc, excitation=dataclasses.replace(sc.excitation, roughness=lines))
+    sc2 = dataclasses.replace(
+        sc, excitation=dataclasses.replace(sc.excitation, roughness=lines, wheel_flat=None)
+    )
     r, _ = excitation(sc2, prep.x, 0.0)
     rest = prep.problem.wheel_rest + prep.problem.roughness[:, 0] - r[:, 0]
     hist = run_fast(dataclasses.replace(prep.problem, roughness=r, wheel_rest=rest))

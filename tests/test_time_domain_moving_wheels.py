@@ -52,7 +52,9 @@ SLAB_WHEELS = {2: [0.0, 2.4375], 4: [0.0, 2.4375, 12.025, 14.4625]}
 def _lines_run(sc, prep):
     """The steady forces (n_lines, nw) [N] of the prepared run with the five lines."""
     lines = tuple(sinusoid(sc.speed / f, AMPLITUDE) for f in LINES)
-    sc2 = dataclasses.replace(sc, excitation=dataclasses.replace(sc.excitation, roughness=lines))
+    sc2 = dataclasses.replace(
+        sc, excitation=dataclasses.replace(sc.excitation, roughness=lines, wheel_flat=None)
+    )
     r, _ = excitation(sc2, prep.x, 0.0)
     rest = prep.problem.wheel_rest + prep.problem.roughness[:, 0] - r[:, 0]
     hist = run_fast(dataclasses.replace(prep.problem, roughness=r, wheel_rest=rest))
