@@ -10,9 +10,11 @@ error, the passivity enforcement's figures and the CPU seconds of the set-up.
 ``--one``: one 600 kg wheelset (75 kN) instead of the scenario's vehicle; ``--offsets``:
 600 kg wheelsets at these offsets [m]. On discrete supports the frequency domain is the
 stationary receptance matrix (railvib's there) at the wheels' positions in the middle of
-the steady window: a reference only for a slow train (``--speed "0.02 m/s"``; at speed
-the wheel passing sleepers is parametrically excited and the figures only say how far
-the stationary model is).
+the steady window, against the lines' own response (the run minus a smooth run: the
+static loads passing the sleepers give kN beside the lines' N): a reference only for a
+slow train (``--speed "0.02 m/s"``; at speed the wheel passing sleepers is
+parametrically excited and moves, and the figures only say how far the stationary
+model is).
 """
 
 from __future__ import annotations
@@ -87,6 +89,10 @@ def main() -> None:
     r, _ = excitation(sc2, prep.x, 0.0)
     rest = prep.problem.wheel_rest + prep.problem.roughness[:, 0] - r[:, 0]
     hist = run_fast(dataclasses.replace(prep.problem, roughness=r, wheel_rest=rest))
+    if sc.track.support == "discrete":  # the lines' own response: minus the smooth run's
+        # (the static loads passing the sleepers, kN beside the lines' N; linear contact)
+        smooth = run_fast(dataclasses.replace(prep.problem, roughness=0 * r, wheel_rest=rest))
+        hist.force = hist.force - smooth.force
     fs = 1.0 / prep.dt
     got = np.array([_amplitudes(hist.force[i], fs, np.array(LINES), 0.25)
                     for i in range(hist.force.shape[0])]).T  # fmt: skip
