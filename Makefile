@@ -39,19 +39,26 @@ $(VENDOR):
 serve: $(STAMP) vendor
 	$(BIN)/railvib serve
 
+# Python's bytecode cache stays on for the suite even where the environment turns it off
+# (PYTHONDONTWRITEBYTECODE=1): without it every pytest process rewrites the asserts of
+# every test module from source, and every service and CLI process compiles app/ and
+# solver/ again (collecting tests/test_[st]*.py: 12.2-13.2 s of CPU without the cache,
+# 7.3-7.7 s with it, load ~4). __pycache__/ is in .gitignore.
+NO_DONTWRITE := PYTHONDONTWRITEBYTECODE=
+
 # mypy runs beside pytest (its ~20 s of one core on a clean checkout, where there is no
 # .mypy_cache, overlap the suite's waits for services and its last tests); its output is
 # printed once it is done, and either failing fails the target
 test: $(STAMP) vendor
 	$(BIN)/ruff check .
 	@$(BIN)/mypy > .mypy.out 2>&1 & mypy=$$!; \
-	$(BIN)/pytest -q $(XDIST) --durations=25 --durations-cpu=25 $(PYTEST_ARGS); \
+	$(NO_DONTWRITE) $(BIN)/pytest -q $(XDIST) --durations=25 --durations-cpu=25 $(PYTEST_ARGS); \
 	status=$$?; wait $$mypy; typed=$$?; echo "$(BIN)/mypy"; cat .mypy.out; rm -f .mypy.out; \
 	[ $$status -eq 0 ] && [ $$typed -eq 0 ]
 
 # the suite without the tests that start a real service or take long (-m to choose)
 test-fast: $(STAMP)
-	$(BIN)/pytest -q $(XDIST) -m "not service and not slow"
+	$(NO_DONTWRITE) $(BIN)/pytest -q $(XDIST) -m "not service and not slow"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
