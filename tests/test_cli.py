@@ -4,7 +4,6 @@ checker (``../shared/tools/check_contract.py``) on what ``railvib run`` writes."
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -84,15 +83,45 @@ def test_submit_to_a_dead_server_exits_1(tmp_path, capsys):
     assert code == 1
 
 
-@pytest.mark.slow  # eight railvib processes and one run
-def test_contract_checker_passes():
+def railvib_in_process(*args: str) -> subprocess.CompletedProcess:
+    """``railvib ARGS`` run as the console script runs it (``sys.exit(app.cli:main())``),
+    in this process, its output captured: what the shared checker's ``railvib`` returns,
+    without an interpreter start and the imports (~0.9 s of CPU) per call."""
+    import contextlib
+    import io
+
+    from app.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    return subprocess.CompletedProcess(["railvib", *args], code, out.getvalue(), err.getvalue())
+
+
+@pytest.mark.slow  # one run of a shared scenario
+def test_contract_checker_passes(monkeypatch, capsys):
     """The shared checker validates every scenario and runs one through ``railvib run``
     (the others run through the service in ``test_service_e2e.py``, whose result
-    documents are checked with the same checker's series rules)."""
-    env = dict(os.environ, PATH=f"{BIN}:{os.environ['PATH']}")
-    args = [sys.executable, str(CHECKER), "--run", "metro_slab_resilient_wheel"]
-    r = subprocess.run(args, capture_output=True, text=True, env=env, cwd=ROOT, timeout=900)
-    assert r.returncode == 0, r.stdout[-4000:]
+    documents are checked with the same checker's series rules). Its rules and its
+    ``main`` as written; only its ``railvib`` (a process of the installed command per
+    call: 8.8 of the test's 10 s of CPU) is :func:`railvib_in_process`. The installed
+    command itself runs as a process in ``test_validate_ok_and_invalid`` and
+    ``test_help_documents_every_argument_and_version``."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("check_contract", CHECKER)
+    checker = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(checker)
+    monkeypatch.setattr(checker, "railvib", railvib_in_process)
+    monkeypatch.setattr(sys, "argv", [str(CHECKER), "--run", "metro_slab_resilient_wheel"])
+    with pytest.raises(SystemExit) as exit_:
+        checker.main()
+    out = capsys.readouterr().out
+    assert exit_.value.code == 0, out[-4000:]
+    assert "ok    run metro_slab_resilient_wheel.json" in out and "0 problem(s)" in out
 
 
 def test_assess_is_a_railvib_subcommand(tmp_path, capsys):
