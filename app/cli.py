@@ -144,7 +144,7 @@ def cmd_worker(_args: argparse.Namespace) -> int:
 def cmd_serve(args: argparse.Namespace) -> int:
     """API and a worker process on the embedded default (or what RAILVIB_* say)."""
 
-    from app.cli_service import keyless_check, start_beat, stop_beat
+    from app.cli_service import keyless_check, start_beat
     from app.config import get_settings
     from app.db import migrate
     from app.observability import configure_logging
@@ -195,11 +195,20 @@ def cmd_serve(args: argparse.Namespace) -> int:
             app = create_app(settings, sweep=False, allow_keyless=is_loopback(args.host))
             uvicorn.run(app, host=args.host, port=args.port, log_level="info", log_config=None)
     finally:
-        if beat is not None:
-            stop_beat(beat)
-        if supervisor is not None:
-            supervisor.stop()
+        _stop_together([s for s in (beat, supervisor) if s is not None])
     return EXIT_OK
+
+
+def _stop_together(supervisors: list[Any]) -> None:
+    """Stop the beat and the worker at the same time (each a SIGTERM and a wait: the
+    worker's drain need not wait for the beat's exit, ~0.7 s)."""
+    import threading
+
+    threads = [threading.Thread(target=s.stop, name=f"stop-{s.name}") for s in supervisors]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
 
 
 def submit_status(r: Any) -> int:

@@ -157,10 +157,6 @@ def start_beat() -> Any:
     return supervisor
 
 
-def stop_beat(supervisor: Any) -> None:
-    supervisor.stop()
-
-
 def _stop_group(proc: Any, grace: float = 10.0) -> None:
     """SIGTERM a process group, then SIGKILL what is left."""
     import os
