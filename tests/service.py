@@ -48,8 +48,13 @@ def free_port() -> int:
 class Service:
     """``railvib serve`` on a free port with its own data directory and settings."""
 
-    def __init__(self, data_dir: Path, env: dict[str, str] | None = None):
+    def __init__(
+        self, data_dir: Path, env: dict[str, str] | None = None, args: tuple[str, ...] = ()
+    ):
+        """``args``: more arguments of ``railvib serve`` (``--no-beat`` where a test
+        needs no sweep and no schedules: one process and ~1.5 s of CPU less)."""
         self.data_dir = data_dir
+        self.args = tuple(args)
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.env = os.environ.copy()
@@ -77,7 +82,7 @@ class Service:
 
     def start(self, timeout: float = 90.0) -> Service:
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "app.cli", "serve", "--port", str(self.port)],
+            [sys.executable, "-m", "app.cli", "serve", "--port", str(self.port), *self.args],
             env=self.env,
             cwd=ROOT,
             stdout=self.log,

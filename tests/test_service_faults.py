@@ -82,9 +82,10 @@ def test_a_dead_worker_is_restarted_and_jobs_still_run(embedded_service):
 
 def test_sigterm_requeues_the_running_job_at_once(tmp_path):
     """With a drain bound shorter than the job, serve stops at the bound and the job is
-    back in the queue: the next start runs it at once (it waited ~68 s before)."""
+    back in the queue: the next start runs it at once (it waited ~68 s before). Without
+    a beat, so no sweep: only the requeue's own send can start the job again."""
     env = {"RAILVIB_DRAIN_TIMEOUT_S": "0.5", "RAILVIB_RUNNING_STALE_S": "120"}
-    svc = Service(tmp_path, env).start()
+    svc = Service(tmp_path, env, args=("--no-beat",)).start()
     svc.hold()  # the job stays running through the stop; released after the restart
     with svc.client() as c:
         job_id = c.post("/v1/jobs", json=_doc()).json()["id"]
@@ -93,7 +94,7 @@ def test_sigterm_requeues_the_running_job_at_once(tmp_path):
     svc.proc.wait(timeout=60)
     assert "requeued 1 job(s)" in svc.read_log()
     svc.stop()
-    again = Service(tmp_path, env)
+    again = Service(tmp_path, env, args=("--no-beat",))
     again.log = (tmp_path / "service2.log").open("wb")
     again.start()
     try:
@@ -111,11 +112,11 @@ def test_sigterm_requeues_the_running_job_at_once(tmp_path):
 
 def test_sigterm_lets_the_running_job_finish(tmp_path):
     """The job is held until serve has the signal and stops its worker: it runs, and is
-    stored, during the drain."""
-    svc = Service(tmp_path, {"RAILVIB_DRAIN_TIMEOUT_S": "120"}).start()
+    stored, during the drain (no beat: the sweep plays no part)."""
+    svc = Service(tmp_path, {"RAILVIB_DRAIN_TIMEOUT_S": "120"}, args=("--no-beat",)).start()
     svc.hold()
     with svc.client() as c:
-        job_id = c.post("/v1/jobs", json=light_scenario()).json()["id"]
+        job_id = c.post("/v1/jobs", json=_doc()).json()["id"]
         wait_for(c, job_id, until=lambda j: j["status"] == "running")
     os.kill(svc.proc.pid, signal.SIGTERM)
     _wait(lambda: DRAINING in svc.read_log(), 60, "serve did not stop its worker")
