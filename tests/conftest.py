@@ -217,10 +217,12 @@ def sqlite_url(tmp_path: Path) -> str:
 
 def pytest_configure(config) -> None:
     """In the xdist controller: compile the solver's numba kernels into the cache in the
-    background (tests/numba_warm.py) while the workers start and collect (~20 s of CPU
-    each), instead of every worker and service process compiling them at its first run
-    on a fresh checkout. Nothing waits for it: a process that needs a kernel before it is
-    cached compiles it itself, as without it."""
+    background (tests/numba_warm.py: the time-domain loop and FFT blocks, the NORM
+    contact's steps, the tunnel's ring modes and half-space correction; not the strip
+    sums of the slab on ground, the layered ground's stacks, the NORM table's nodes)
+    while the workers start and collect, instead of every worker and service
+    process compiling them at its first run on a fresh checkout. Nothing waits for it: a
+    process that needs a kernel before it is cached compiles it itself, as without it."""
     if getattr(config, "workerinput", None) is not None or not getattr(
         config.option, "numprocesses", None
     ):
@@ -237,15 +239,14 @@ def pytest_configure(config) -> None:
 
 
 def pytest_unconfigure(config) -> None:
-    import subprocess
-
+    """The warm-up is long done after a whole run (~55 s of CPU on a fresh checkout, 0.1 s
+    once its stamp says the cache is written); after a short one it is ended, not
+    waited for (what it compiled so far stays in the cache; the next run goes on)."""
     proc = getattr(config, "_railvib_numba_warm", None)
     if proc is not None:
-        try:
-            proc.wait(timeout=60)  # long done: it takes ~20 s of CPU on a fresh checkout
-        except subprocess.TimeoutExpired:
+        if proc.poll() is None:
             proc.kill()
-            proc.wait()
+        proc.wait()
 
 
 # ---- per-test CPU (``--durations-cpu=N``) ----------------------------------------------
