@@ -62,3 +62,41 @@ def test_no_message_is_read_half_written_or_lost(tmp_path):
     got, errors = race(Transport, tmp_path)
     assert errors == []
     assert len(got) == len(set(got)) == N_PRODUCERS * PER_PRODUCER
+
+
+def test_a_drain_ends_once_the_worker_shuts_down_and_waits_its_time_otherwise(
+    tmp_path, monkeypatch
+):
+    """Celery's blocking loop drains this transport 2 s at a time and sees a warm shutdown
+    only between drains: a drain ends within ~0.1 s of the shutdown flag (a warm
+    shutdown's is its exit status 0, as Celery sets it), and without it waits out its
+    timeout with no message, as kombu's, and returns a message that comes."""
+    import threading
+    import time
+
+    from celery.worker import state
+
+    with Connection(
+        transport="worker.fs_transport:Transport", transport_options=_options(tmp_path)
+    ) as conn:
+        q = conn.SimpleQueue(f"railvib-{uuid.uuid4().hex[:8]}")
+        q.consumer.register_callback(lambda body, message: message.ack())
+        q.consumer.consume()
+        t0 = time.monotonic()
+        try:
+            conn.drain_events(timeout=0.6)
+        except TimeoutError:
+            pass
+        assert 0.55 < time.monotonic() - t0 < 1.5  # the whole wait, no shutdown asked
+        monkeypatch.setattr(state, "should_stop", None)
+        threading.Timer(0.2, lambda: setattr(state, "should_stop", 0)).start()
+        t0 = time.monotonic()
+        try:
+            conn.drain_events(timeout=2.0)
+        except TimeoutError:
+            pass
+        assert time.monotonic() - t0 < 1.0  # ended after the flag, not after 2 s
+        monkeypatch.setattr(state, "should_stop", None)
+        q.put({"job": "a"})
+        conn.drain_events(timeout=2.0)  # delivered, no TimeoutError
+        q.close()
