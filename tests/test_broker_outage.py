@@ -105,6 +105,9 @@ def test_a_frozen_broker_fails_no_request_and_every_job_is_queued(postgres_url, 
         # took over 0.5 s (4 of 850 requests) with nothing held by the broker; before the
         # fix connections were held for the whole 8 s freeze, which 2 s still catches
         db_pool_timeout_s=2.0,
+        # the broker is under test, not PostgreSQL: a statement starved for 1.5 s (the
+        # default bound) at load ~8 failed one request with nothing held by the broker
+        db_timeout_s=5.0,
         queued_stale_s=1.0,
         sweep_interval_s=0.5,
         limits=TenantLimits(rate_per_s=10_000, rate_burst=10_000),

@@ -173,10 +173,10 @@ def checker():
 #: cache empty: /work/notes/baseline_suite.txt); the tram scenarios cost 40.6 and 33.1 s
 #: in one process on fd20f64, before the time domain ran on their own track
 SCENARIO_CPU_S = {
-    "tram_slab_stiff_ground_stiff_pad": 103.5,
-    "tram_slab_soft_ground": 96.7,
-    "slab_track_flat_300kmh": 24.7,
-    "ballasted_flat_300kmh": 15.6,
+    "tram_slab_stiff_ground_stiff_pad": 44.3,
+    "tram_slab_soft_ground": 44.8,
+    "slab_track_flat_300kmh": 12.1,
+    "ballasted_flat_300kmh": 5.3,
 }
 
 
