@@ -169,9 +169,8 @@ def checker():
 
 
 #: CPU of each shared scenario's test [s], for scheduling only: the costliest start first
-#: (tests/conftest.py). Measured in `make test` on main 47da463 (session 6, quiet, numba
-#: cache empty: /work/notes/baseline_suite.txt); the tram scenarios cost 40.6 and 33.1 s
-#: in one process on fd20f64, before the time domain ran on their own track
+#: (tests/conftest.py). Measured with `pytest --durations-cpu=0` on main 58623a7
+#: (session 7, warm numba cache, load ~1.5)
 SCENARIO_CPU_S = {
     "tram_slab_stiff_ground_stiff_pad": 44.3,
     "tram_slab_soft_ground": 44.8,
