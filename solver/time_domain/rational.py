@@ -153,7 +153,7 @@ def fit_discrete(
     [rad/s], by weighted least squares on ``response`` (nf, n_resp) [m/N] at
     ``frequency`` [Hz]. ``weight`` (nf,) is shared by every response (one solve for all);
     (nf, n_resp) gives each response its own (one solve each, on the same basis, which
-    is built once).
+    is built once; the solves batched, :func:`_weighted_lstsq_columns`).
 
     ``constant`` (n_resp,) [m/N] fixes the direct terms (``None``: fitted too);
     ``zero_imag`` [Hz] with ``zero_weight`` adds rows ``Im H_d = 0`` there (the passivity
@@ -187,10 +187,7 @@ def fit_discrete(
     if w.ndim == 1:
         coef = _weighted_lstsq(phi, response, w, zero_rows)
     else:
-        coef = np.column_stack([
-            _weighted_lstsq(phi, response[:, j : j + 1], w[:, j], zero_rows)[:, 0]
-            for j in range(response.shape[1])
-        ])  # fmt: skip
+        coef = _weighted_lstsq_columns(phi, response, w, zero_rows)
     n = real.size + 2 * cplx.size
     c0 = coef[n].astype(float) if constant is None else np.asarray(constant, dtype=float)
     return DiscreteModel(_all_poles(real, cplx), dt, _complex_residues(coef[:n], real.size),
@@ -214,3 +211,56 @@ def _weighted_lstsq(
     norms = np.linalg.norm(a, axis=0)
     norms[norms == 0.0] = 1.0
     return np.linalg.lstsq(a / norms, b, rcond=None)[0] / norms[:, None]
+
+
+# Largest condition number [-] of a column-normalised system solved by QR: far below the
+# SVD's rank cut ``1 / (eps max(m, n))`` (~2.6e12 for 1700 rows), so there both give the
+# one full-rank least-squares solution; above it the SVD path (rcond semantics).
+_QR_CONDITION_LIMIT = 1e10
+
+
+def _column_systems(
+    phi: np.ndarray, response: np.ndarray, w: np.ndarray, zero_rows: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each response's weighted system ``[A_j | b_j]`` of :func:`_weighted_lstsq` (real
+    and imaginary rows, then ``zero_rows``) in one buffer (n_resp, 2 nf + nz, nb + 1),
+    the columns of ``A_j`` scaled to unit norm as there (the same norms, to the bit),
+    and those norms (n_resp, nb)."""
+    nf, nb = phi.shape
+    nz = 0 if zero_rows is None else zero_rows.shape[0]
+    out = np.zeros((response.shape[1], 2 * nf + nz, nb + 1))
+    wt = w.T[:, :, None]  # (n_resp, nf, 1)
+    np.multiply(wt, phi.real[None], out=out[:, :nf, :nb])
+    np.multiply(wt, phi.imag[None], out=out[:, nf : 2 * nf, :nb])
+    out[:, :nf, nb] = w.T * response.real.T
+    out[:, nf : 2 * nf, nb] = w.T * response.imag.T
+    if zero_rows is not None:
+        out[:, 2 * nf :, :nb] = zero_rows[None]
+    norms = np.linalg.norm(out[:, :, :nb], axis=1)
+    norms[norms == 0.0] = 1.0
+    out[:, :, :nb] /= norms[:, None, :]
+    return out, norms
+
+
+def _weighted_lstsq_columns(
+    phi: np.ndarray, response: np.ndarray, w: np.ndarray, zero_rows: np.ndarray | None
+) -> np.ndarray:
+    """:func:`_weighted_lstsq` of every column ``j`` of ``response`` (nf, nr) with its own
+    weight ``w[:, j]`` (``w`` (nf, nr)), batched: the column-normalised systems
+    ``[A_j | b_j]`` stacked and triangularised together (Householder QR of the augmented
+    matrix, ``R = [[R_A, Q^T b], [0, rho]]``), ``x_j = R_A^-1 (Q^T b)`` (Golub & Van Loan,
+    Matrix Computations, 4th ed., §5.3.3). A column whose ``R_A`` has a condition number
+    above :data:`_QR_CONDITION_LIMIT` is solved by the SVD (:func:`_weighted_lstsq`) instead.
+    Returns (nb, nr)."""
+    nb = phi.shape[1]
+    systems, norms = _column_systems(phi, response, w, zero_rows)
+    tri = np.asarray(np.linalg.qr(systems, mode="r"))
+    r_a, qtb = tri[:, :nb, :nb], tri[:, :nb, nb]
+    sv = np.linalg.svd(r_a, compute_uv=False)
+    ok = sv[:, -1] * _QR_CONDITION_LIMIT > sv[:, 0]
+    coef = np.empty((response.shape[1], nb))
+    if np.any(ok):  # back substitution (LU of a triangular matrix pivots nowhere)
+        coef[ok] = np.linalg.solve(r_a[ok], qtb[ok][:, :, None])[:, :, 0]
+    for j in np.flatnonzero(~ok):
+        coef[j] = np.linalg.lstsq(systems[j, :, :nb], systems[j, :, nb], rcond=None)[0]
+    return (coef / norms).T
