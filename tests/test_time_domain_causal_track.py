@@ -390,3 +390,56 @@ def test_time_domain_runs_on_the_coupled_track(on_ground):
     alpha_t = track.transfer_receptance(f, 0.0, np.array([0.0]))[0, 0]
     want = 1.0 / (vehicle.receptance_matrix(f)[0, 0, 0] + 1.0 / k_h + alpha_t)
     assert abs(got / want - 1.0) < 0.01
+
+
+def _two_oscillators(f):
+    """Receptances [m/N] of two damped mass-spring systems at ``f`` [Hz], (nf, 2), and
+    the poles of both [rad/s]."""
+    cols, poles = [], []
+    for k, m, c in [(1e8, 200.0, 2e4), (4e7, 120.0, 6e3)]:
+        w0, zeta = np.sqrt(k / m), c / (2 * np.sqrt(k * m))
+        p = -zeta * w0 + 1j * w0 * np.sqrt(1 - zeta**2)
+        poles += [p, np.conj(p)]
+        cols.append(1.0 / (k - m * (2 * np.pi * f) ** 2 + 2j * np.pi * f * c))
+    return np.column_stack(cols), np.array(poles)
+
+
+def test_batched_column_fits_equal_one_svd_fit_per_column():
+    """fit_discrete with a weight per response (the batched QR of rational's
+    _weighted_lstsq_columns) returns, column for column, the least-squares solution of
+    each response fitted alone with its weight (numpy's SVD lstsq): the same residues and
+    direct terms to 1e-10 of the largest (a well-conditioned problem: two backward-stable
+    solvers agree to rounding), also with the passivity rows
+    (``zero_imag``), and the two oscillators reproduced to 1e-4 of their peaks."""
+    dt = 1 / 20e3
+    f = np.linspace(0.0, 9000.0, 400)
+    exact, poles = _two_oscillators(f)
+    weight = (1.0 + np.outer(f / f[-1], [1.0, 3.0])) / np.max(np.abs(exact), axis=0)
+    zi, zw = np.array([0.0, 9500.0]), np.array([3.0, 1.0])
+    for extra in [(), (None, zi, zw)]:
+        both = fit_discrete(f, exact, poles, dt, weight, *extra)
+        for j in range(2):
+            alone = fit_discrete(f, exact[:, j], poles, dt, weight[:, j], *extra)
+            scale = np.max(np.abs(alone.residues))
+            assert np.max(np.abs(both.residues[:, j] - alone.residues[:, 0])) < 1e-10 * scale
+            assert abs(both.constant[j] - alone.constant[0]) < 1e-10 * scale
+        miss = np.max(np.abs(both(f) - exact), axis=0) / np.max(np.abs(exact), axis=0)
+        assert np.all(miss < 1e-4)
+
+
+def test_batched_column_fits_fall_back_to_svd_on_a_deficient_basis():
+    """A pole given twice makes the basis rank deficient (two equal columns): there the
+    batched solve must use the SVD (rcond semantics), whose minimum-norm solution splits
+    the residue equally between the copies, the fit itself unchanged (1e-4 of the
+    peaks, as with the pole once)."""
+    dt = 1 / 20e3
+    f = np.linspace(0.0, 9000.0, 400)
+    exact, poles = _two_oscillators(f)
+    weight = (1.0 + np.outer(f / f[-1], [1.0, 3.0])) / np.max(np.abs(exact), axis=0)
+    twice = np.concatenate([poles, poles[:2]])
+    model = fit_discrete(f, exact, twice, dt, weight)
+    assert np.all(np.isfinite(model.residues))
+    copies = model.residues[[0, 1]], model.residues[[4, 5]]
+    assert np.max(np.abs(copies[0] - copies[1])) < 1e-8 * np.max(np.abs(model.residues))
+    miss = np.max(np.abs(model(f) - exact), axis=0) / np.max(np.abs(exact), axis=0)
+    assert np.all(miss < 1e-4)

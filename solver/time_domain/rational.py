@@ -223,22 +223,23 @@ def _column_systems(
     phi: np.ndarray, response: np.ndarray, w: np.ndarray, zero_rows: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each response's weighted system ``[A_j | b_j]`` of :func:`_weighted_lstsq` (real
-    and imaginary rows, then ``zero_rows``) in one buffer (n_resp, 2 nf + nz, nb + 1),
-    the columns of ``A_j`` scaled to unit norm as there (the same norms, to the bit),
-    and those norms (n_resp, nb)."""
+    and imaginary rows, then ``zero_rows``), the columns of ``A_j`` scaled to unit norm,
+    written into one buffer (n_resp, nb + 1, 2 nf + nz): ``out[j]`` is ``[A_j | b_j]``
+    transposed, i.e. Fortran-ordered as LAPACK takes it. Also returns the norms (n_resp, nb)."""
     nf, nb = phi.shape
     nz = 0 if zero_rows is None else zero_rows.shape[0]
-    out = np.zeros((response.shape[1], 2 * nf + nz, nb + 1))
-    wt = w.T[:, :, None]  # (n_resp, nf, 1)
-    np.multiply(wt, phi.real[None], out=out[:, :nf, :nb])
-    np.multiply(wt, phi.imag[None], out=out[:, nf : 2 * nf, :nb])
-    out[:, :nf, nb] = w.T * response.real.T
-    out[:, nf : 2 * nf, nb] = w.T * response.imag.T
+    out = np.empty((response.shape[1], nb + 1, 2 * nf + nz))
+    wt = w.T[:, None, :]  # (n_resp, 1, nf)
+    np.multiply(wt, phi.real.T[None], out=out[:, :nb, :nf])
+    np.multiply(wt, phi.imag.T[None], out=out[:, :nb, nf : 2 * nf])
+    out[:, nb, :nf] = w.T * response.real.T
+    out[:, nb, nf : 2 * nf] = w.T * response.imag.T
     if zero_rows is not None:
-        out[:, 2 * nf :, :nb] = zero_rows[None]
-    norms = np.linalg.norm(out[:, :, :nb], axis=1)
+        out[:, :nb, 2 * nf :] = zero_rows.T[None]
+        out[:, nb, 2 * nf :] = 0.0
+    norms = np.sqrt(np.einsum("jbm,jbm->jb", out[:, :nb], out[:, :nb]))
     norms[norms == 0.0] = 1.0
-    out[:, :, :nb] /= norms[:, None, :]
+    out[:, :nb] /= norms[:, :, None]
     return out, norms
 
 
@@ -246,21 +247,31 @@ def _weighted_lstsq_columns(
     phi: np.ndarray, response: np.ndarray, w: np.ndarray, zero_rows: np.ndarray | None
 ) -> np.ndarray:
     """:func:`_weighted_lstsq` of every column ``j`` of ``response`` (nf, nr) with its own
-    weight ``w[:, j]`` (``w`` (nf, nr)), batched: the column-normalised systems
-    ``[A_j | b_j]`` stacked and triangularised together (Householder QR of the augmented
-    matrix, ``R = [[R_A, Q^T b], [0, rho]]``), ``x_j = R_A^-1 (Q^T b)`` (Golub & Van Loan,
-    Matrix Computations, 4th ed., §5.3.3). A column whose ``R_A`` has a condition number
-    above :data:`_QR_CONDITION_LIMIT` is solved by the SVD (:func:`_weighted_lstsq`) instead.
+    weight ``w[:, j]`` (``w`` (nf, nr)): each column-normalised system ``[A_j | b_j]``
+    (:func:`_column_systems`, one buffer) triangularised in place (Householder QR of the
+    augmented matrix, LAPACK ``dgeqrf``: ``R = [[R_A, Q^T b], [0, rho]]``), then
+    ``x_j = R_A^-1 (Q^T b)`` for all columns at once (Golub & Van Loan, Matrix
+    Computations, 4th ed., §5.3.3). A column whose ``R_A`` has a condition number above
+    :data:`_QR_CONDITION_LIMIT` is solved by the SVD (:func:`_weighted_lstsq`) instead.
     Returns (nb, nr)."""
-    nb = phi.shape[1]
+    from scipy.linalg import lapack
+
+    nb, nr = phi.shape[1], response.shape[1]
     systems, norms = _column_systems(phi, response, w, zero_rows)
-    tri = np.asarray(np.linalg.qr(systems, mode="r"))
-    r_a, qtb = tri[:, :nb, :nb], tri[:, :nb, nb]
+    r_a, qtb = np.zeros((nr, nb, nb)), np.empty((nr, nb))
+    for j in range(nr):
+        qr, _, _, info = lapack.dgeqrf(systems[j].T, lwork=64 * (nb + 1), overwrite_a=True)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"dgeqrf failed (info {info})")
+        r_a[j] = np.triu(qr[:nb, :nb])
+        qtb[j] = qr[:nb, nb]
     sv = np.linalg.svd(r_a, compute_uv=False)
     ok = sv[:, -1] * _QR_CONDITION_LIMIT > sv[:, 0]
-    coef = np.empty((response.shape[1], nb))
+    coef = np.empty((nr, nb))
     if np.any(ok):  # back substitution (LU of a triangular matrix pivots nowhere)
         coef[ok] = np.linalg.solve(r_a[ok], qtb[ok][:, :, None])[:, :, 0]
-    for j in np.flatnonzero(~ok):
-        coef[j] = np.linalg.lstsq(systems[j, :, :nb], systems[j, :, nb], rcond=None)[0]
+    if not np.all(ok):  # the SVD path (rcond semantics) where the basis is near deficient
+        for j in np.flatnonzero(~ok):
+            coef[j] = _weighted_lstsq(phi, response[:, j : j + 1], w[:, j], zero_rows)[:, 0]
+        norms[~ok] = 1.0  # those are unscaled already
     return (coef / norms).T
