@@ -50,12 +50,14 @@ SLAB_WHEELS = {2: [0.0, 2.4375], 4: [0.0, 2.4375, 12.025, 14.4625]}
 
 
 def _lines_run(sc, prep):
-    """The steady forces (n_lines, nw) [N] of the prepared run with the five lines."""
-    lines = tuple(sinusoid(sc.speed / f, AMPLITUDE) for f in LINES)
-    sc2 = dataclasses.replace(
-        sc, excitation=dataclasses.replace(sc.excitation, roughness=lines, wheel_flat=None)
-    )
-    r, _ = excitation(sc2, prep.x, 0.0)
+    """The steady forces (n_lines, nw) [N] of the prepared run with the five lines.
+
+    The lines' roughness is ``a cos(2 pi x / lambda)`` at each wheel's own positions
+    (CONTRACT §2), what ``excitation`` returns for sinusoids (bit for bit here; checked
+    to 1e-9 of ``a`` in ``test_a_wheel_off_the_leading_wheels_grid_reads_the_roughness_
+    itself``), written out: at 0.02 m/s ``excitation`` samples each line on a 1 um grid
+    over the whole 14.5 m vehicle for every wheel (6 s of CPU for four wheels)."""
+    r = sum(AMPLITUDE * np.cos(2.0 * np.pi * prep.x / (sc.speed / f)) for f in LINES)
     rest = prep.problem.wheel_rest + prep.problem.roughness[:, 0] - r[:, 0]
     hist = run_fast(dataclasses.replace(prep.problem, roughness=r, wheel_rest=rest))
     return np.array([_amplitudes(hist.force[i], FS, LINES, WINDOW)
