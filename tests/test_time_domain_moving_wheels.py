@@ -158,8 +158,8 @@ def test_four_wheels_on_the_two_layer_track_at_its_speed_match_frequency_domain(
 @pytest.mark.parametrize(
     "n_wheels",
     [
-        pytest.param(2, marks=pytest.mark.slow(cpu_s=3)),
-        pytest.param(4, marks=pytest.mark.slow(cpu_s=12)),
+        pytest.param(2, marks=pytest.mark.slow(cpu_s=1)),
+        pytest.param(4, marks=pytest.mark.slow(cpu_s=2)),
     ],
 )
 def test_wheels_on_the_ballasted_sleepers_match_frequency_domain(n_wheels):
@@ -174,8 +174,8 @@ def test_wheels_on_the_ballasted_sleepers_match_frequency_domain(n_wheels):
 @pytest.mark.parametrize(
     "n_wheels",
     [
-        pytest.param(2, marks=pytest.mark.slow(cpu_s=5)),
-        pytest.param(4, marks=pytest.mark.slow(cpu_s=25)),
+        pytest.param(2, marks=pytest.mark.slow(cpu_s=4)),
+        pytest.param(4, marks=pytest.mark.slow(cpu_s=12)),
     ],
 )
 def test_wheels_on_the_slab_track_sleepers_match_frequency_domain(n_wheels):
@@ -209,7 +209,7 @@ def test_moving_frame_matrix_is_the_closed_form_for_several_loads(fraction):
     assert np.max(np.abs(a_t - want) / scale) < 1e-3
 
 
-@pytest.mark.slow(cpu_s=7)
+@pytest.mark.slow(cpu_s=4)
 def test_transfers_not_causal_enough_are_refitted_with_their_own_poles(monkeypatch):
     """Several wheels on a viscous track whose inverse-FFT transfer kernels count as not
     causal (here every one: ``TRANSFER_CAUSALITY`` 0; on the ballasted track a transfer
