@@ -50,12 +50,14 @@ SLAB_WHEELS = {2: [0.0, 2.4375], 4: [0.0, 2.4375, 12.025, 14.4625]}
 
 
 def _lines_run(sc, prep):
-    """The steady forces (n_lines, nw) [N] of the prepared run with the five lines."""
-    lines = tuple(sinusoid(sc.speed / f, AMPLITUDE) for f in LINES)
-    sc2 = dataclasses.replace(
-        sc, excitation=dataclasses.replace(sc.excitation, roughness=lines, wheel_flat=None)
-    )
-    r, _ = excitation(sc2, prep.x, 0.0)
+    """The steady forces (n_lines, nw) [N] of the prepared run with the five lines.
+
+    The lines' roughness is ``a cos(2 pi x / lambda)`` at each wheel's own positions
+    (CONTRACT §2), what ``excitation`` returns for sinusoids (bit for bit here; checked
+    to 1e-9 of ``a`` in ``test_a_wheel_off_the_leading_wheels_grid_reads_the_roughness_
+    itself``), written out: at 0.02 m/s ``excitation`` samples each line on a 1 um grid
+    over the whole 14.5 m vehicle for every wheel (6 s of CPU for four wheels)."""
+    r = sum(AMPLITUDE * np.cos(2.0 * np.pi * prep.x / (sc.speed / f)) for f in LINES)
     rest = prep.problem.wheel_rest + prep.problem.roughness[:, 0] - r[:, 0]
     hist = run_fast(dataclasses.replace(prep.problem, roughness=r, wheel_rest=rest))
     return np.array([_amplitudes(hist.force[i], FS, LINES, WINDOW)
@@ -156,8 +158,8 @@ def test_four_wheels_on_the_two_layer_track_at_its_speed_match_frequency_domain(
 @pytest.mark.parametrize(
     "n_wheels",
     [
-        pytest.param(2, marks=pytest.mark.slow(cpu_s=3)),
-        pytest.param(4, marks=pytest.mark.slow(cpu_s=12)),
+        pytest.param(2, marks=pytest.mark.slow(cpu_s=1)),
+        pytest.param(4, marks=pytest.mark.slow(cpu_s=2)),
     ],
 )
 def test_wheels_on_the_ballasted_sleepers_match_frequency_domain(n_wheels):
@@ -172,8 +174,8 @@ def test_wheels_on_the_ballasted_sleepers_match_frequency_domain(n_wheels):
 @pytest.mark.parametrize(
     "n_wheels",
     [
-        pytest.param(2, marks=pytest.mark.slow(cpu_s=5)),
-        pytest.param(4, marks=pytest.mark.slow(cpu_s=25)),
+        pytest.param(2, marks=pytest.mark.slow(cpu_s=4)),
+        pytest.param(4, marks=pytest.mark.slow(cpu_s=12)),
     ],
 )
 def test_wheels_on_the_slab_track_sleepers_match_frequency_domain(n_wheels):
@@ -207,7 +209,7 @@ def test_moving_frame_matrix_is_the_closed_form_for_several_loads(fraction):
     assert np.max(np.abs(a_t - want) / scale) < 1e-3
 
 
-@pytest.mark.slow(cpu_s=7)
+@pytest.mark.slow(cpu_s=4)
 def test_transfers_not_causal_enough_are_refitted_with_their_own_poles(monkeypatch):
     """Several wheels on a viscous track whose inverse-FFT transfer kernels count as not
     causal (here every one: ``TRANSFER_CAUSALITY`` 0; on the ballasted track a transfer
