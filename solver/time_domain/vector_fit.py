@@ -214,7 +214,9 @@ def fit_residues(
     """Residues and constants of every response for fixed ``poles`` (least squares).
 
     ``weight`` (nf,) is shared by every column (one solve for all of them) or (nf, m)
-    per column; ``None`` is uniform.
+    per column (the column-normalised systems solved batched by QR,
+    :func:`~solver.time_domain.rational._weighted_lstsq_columns`, the SVD where one is
+    near deficient); ``None`` is uniform.
     """
     s = 2j * np.pi * np.asarray(frequency, dtype=float)
     real, cplx = _split(poles)
@@ -237,9 +239,10 @@ def fit_residues(
 
     if weight.ndim == 1:
         coef = solve(weight, response)
-    else:
-        coef = np.column_stack([solve(weight[:, m], response[:, m : m + 1])[:, 0]
-                                for m in range(response.shape[1])])  # fmt: skip
+    else:  # one system per column: batched QR, SVD where near deficient (issue 11)
+        from solver.time_domain.rational import _weighted_lstsq_columns
+
+        coef = _weighted_lstsq_columns(phi, response, weight, None)
     n = phi.shape[1] - (1 if constant else 0)
     d = coef[n] if constant else np.zeros(response.shape[1])
     return PoleResidueModel(_all_poles(real, cplx), _complex_residues(coef[:n], real.size), d)
