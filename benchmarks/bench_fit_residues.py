@@ -8,7 +8,7 @@ The scenario is run in-process (``railvib run``) with every ``fit_residues`` cal
 causal fit (``causal_fit.fit_track``: the point receptances' residues for each pole count)
 captured; those calls are then timed (CPU, one BLAS thread, least of three) with the fast
 path (each response's column-normalised system triangularised by LAPACK dgeqrf,
-``rational._weighted_lstsq_columns``, SVD where cond > 1e10) and with the plain reference
+``least_squares.weighted_lstsq_columns``, SVD where cond > 1e10) and with the plain reference
 beside it (the former per-column ``np.linalg.lstsq``, SVD). Printed: calls, columns, CPU of
 both, and the largest difference of the residues and direct terms (relative to the call's
 largest) and of the models on the fit grid (relative to each response's peak). Report
@@ -28,7 +28,7 @@ HERE = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(HERE))
 
 import solver.time_domain.causal_fit as causal_fit  # noqa: E402
-import solver.time_domain.rational as rational  # noqa: E402
+import solver.time_domain.least_squares as least_squares  # noqa: E402
 import solver.time_domain.vector_fit as vector_fit  # noqa: E402
 from app.cli import main as railvib  # noqa: E402
 
@@ -39,7 +39,7 @@ def reference_columns(phi, response, w, zero_rows):
     """The plain reference: one SVD least squares per response (the former path)."""
     return np.column_stack(
         [
-            rational._weighted_lstsq(phi, response[:, j : j + 1], w[:, j], zero_rows)[:, 0]
+            least_squares.weighted_lstsq(phi, response[:, j : j + 1], w[:, j], zero_rows)[:, 0]
             for j in range(response.shape[1])
         ]
     )
@@ -67,8 +67,8 @@ def timed(calls, columns, repeat: int = 3):
     """Least CPU [s] of ``repeat`` passes over ``calls`` with ``columns`` as the solver."""
     from threadpoolctl import threadpool_limits
 
-    fast = rational._weighted_lstsq_columns
-    rational._weighted_lstsq_columns = columns
+    fast = least_squares.weighted_lstsq_columns
+    least_squares.weighted_lstsq_columns = columns
     best, models = np.inf, []
     try:
         with threadpool_limits(limits=1, user_api="blas"):
@@ -77,7 +77,7 @@ def timed(calls, columns, repeat: int = 3):
                 models = [vector_fit.fit_residues(*a, **k) for a, k in calls]
                 best = min(best, time.process_time() - t0)
     finally:
-        rational._weighted_lstsq_columns = fast
+        least_squares.weighted_lstsq_columns = fast
     return best, models
 
 
@@ -86,7 +86,7 @@ def main() -> None:
     calls = capture(name)
     n_cols = sum(np.shape(a[1])[1] for a, _ in calls)
     t_ref, ref = timed(calls, reference_columns)
-    t_fast, fast = timed(calls, rational._weighted_lstsq_columns)
+    t_fast, fast = timed(calls, least_squares.weighted_lstsq_columns)
     d_coef = d_resp = 0.0
     for (args, _), m0, m1 in zip(calls, ref, fast, strict=True):
         scale = max(np.max(np.abs(m0.residues)), np.max(np.abs(m0.constant)), 1e-300)

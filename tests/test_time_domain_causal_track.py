@@ -405,8 +405,8 @@ def _two_oscillators(f):
 
 
 def test_batched_column_fits_equal_one_svd_fit_per_column():
-    """fit_discrete with a weight per response (the batched QR of rational's
-    _weighted_lstsq_columns) returns, column for column, the least-squares solution of
+    """fit_discrete with a weight per response (the batched QR of
+    least_squares.weighted_lstsq_columns) returns, column for column, the least-squares solution of
     each response fitted alone with its weight (numpy's SVD lstsq): the same residues and
     direct terms to 1e-10 of the largest (a well-conditioned problem: two backward-stable
     solvers agree to rounding), also with the passivity rows

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solver.time_domain import least_squares
 from solver.time_domain.vector_fit import PoleResidueModel
 
 
@@ -153,7 +154,7 @@ def fit_discrete(
     [rad/s], by weighted least squares on ``response`` (nf, n_resp) [m/N] at
     ``frequency`` [Hz]. ``weight`` (nf,) is shared by every response (one solve for all);
     (nf, n_resp) gives each response its own (one solve each, on the same basis, which
-    is built once; the solves batched, :func:`_weighted_lstsq_columns`).
+    is built once; the solves batched, :func:`least_squares.weighted_lstsq_columns`).
 
     ``constant`` (n_resp,) [m/N] fixes the direct terms (``None``: fitted too);
     ``zero_imag`` [Hz] with ``zero_weight`` adds rows ``Im H_d = 0`` there (the passivity
@@ -185,93 +186,10 @@ def fit_discrete(
         zero_rows = wz[:, None] * basis(zero_imag).imag
     w = np.ones(nf) if weight is None else np.asarray(weight, dtype=float)
     if w.ndim == 1:
-        coef = _weighted_lstsq(phi, response, w, zero_rows)
+        coef = least_squares.weighted_lstsq(phi, response, w, zero_rows)
     else:
-        coef = _weighted_lstsq_columns(phi, response, w, zero_rows)
+        coef = least_squares.weighted_lstsq_columns(phi, response, w, zero_rows)
     n = real.size + 2 * cplx.size
     c0 = coef[n].astype(float) if constant is None else np.asarray(constant, dtype=float)
     return DiscreteModel(_all_poles(real, cplx), dt, _complex_residues(coef[:n], real.size),
                          np.array(c0, dtype=float).reshape(-1))  # fmt: skip
-
-
-def _weighted_lstsq(
-    phi: np.ndarray, response: np.ndarray, w: np.ndarray, zero_rows: np.ndarray | None
-) -> np.ndarray:
-    """Real coefficients ``x`` minimising ``|w (phi x - response)|^2`` (real and imaginary
-    rows) plus ``|zero_rows x|^2``; ``phi`` (nf, nb) complex, ``response`` (nf, nr),
-    ``w`` (nf,); columns scaled to unit norm for the solve. Returns (nb, nr)."""
-    a = w[:, None] * phi
-    b = w[:, None] * response
-    rows_a, rows_b = [a.real, a.imag], [b.real, b.imag]
-    if zero_rows is not None:
-        rows_a.append(zero_rows)
-        rows_b.append(np.zeros((zero_rows.shape[0], response.shape[1])))
-    a = np.concatenate(rows_a, axis=0)
-    b = np.concatenate(rows_b, axis=0)
-    norms = np.linalg.norm(a, axis=0)
-    norms[norms == 0.0] = 1.0
-    return np.linalg.lstsq(a / norms, b, rcond=None)[0] / norms[:, None]
-
-
-# Largest condition number [-] of a column-normalised system solved by QR: far below the
-# SVD's rank cut ``1 / (eps max(m, n))`` (~2.6e12 for 1700 rows), so there both give the
-# one full-rank least-squares solution; above it the SVD path (rcond semantics).
-_QR_CONDITION_LIMIT = 1e10
-
-
-def _column_systems(
-    phi: np.ndarray, response: np.ndarray, w: np.ndarray, zero_rows: np.ndarray | None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Each response's weighted system ``[A_j | b_j]`` of :func:`_weighted_lstsq` (real
-    and imaginary rows, then ``zero_rows``), the columns of ``A_j`` scaled to unit norm,
-    written into one buffer (n_resp, nb + 1, 2 nf + nz): ``out[j]`` is ``[A_j | b_j]``
-    transposed, i.e. Fortran-ordered as LAPACK takes it. Also returns the norms (n_resp, nb)."""
-    nf, nb = phi.shape
-    nz = 0 if zero_rows is None else zero_rows.shape[0]
-    out = np.empty((response.shape[1], nb + 1, 2 * nf + nz))
-    wt = w.T[:, None, :]  # (n_resp, 1, nf)
-    np.multiply(wt, phi.real.T[None], out=out[:, :nb, :nf])
-    np.multiply(wt, phi.imag.T[None], out=out[:, :nb, nf : 2 * nf])
-    out[:, nb, :nf] = w.T * response.real.T
-    out[:, nb, nf : 2 * nf] = w.T * response.imag.T
-    if zero_rows is not None:
-        out[:, :nb, 2 * nf :] = zero_rows.T[None]
-        out[:, nb, 2 * nf :] = 0.0
-    norms = np.sqrt(np.einsum("jbm,jbm->jb", out[:, :nb], out[:, :nb]))
-    norms[norms == 0.0] = 1.0
-    out[:, :nb] /= norms[:, :, None]
-    return out, norms
-
-
-def _weighted_lstsq_columns(
-    phi: np.ndarray, response: np.ndarray, w: np.ndarray, zero_rows: np.ndarray | None
-) -> np.ndarray:
-    """:func:`_weighted_lstsq` of every column ``j`` of ``response`` (nf, nr) with its own
-    weight ``w[:, j]`` (``w`` (nf, nr)): each column-normalised system ``[A_j | b_j]``
-    (:func:`_column_systems`, one buffer) triangularised in place (Householder QR of the
-    augmented matrix, LAPACK ``dgeqrf``: ``R = [[R_A, Q^T b], [0, rho]]``), then
-    ``x_j = R_A^-1 (Q^T b)`` for all columns at once (Golub & Van Loan, Matrix
-    Computations, 4th ed., §5.3.3). A column whose ``R_A`` has a condition number above
-    :data:`_QR_CONDITION_LIMIT` is solved by the SVD (:func:`_weighted_lstsq`) instead.
-    Returns (nb, nr)."""
-    from scipy.linalg import lapack
-
-    nb, nr = phi.shape[1], response.shape[1]
-    systems, norms = _column_systems(phi, response, w, zero_rows)
-    r_a, qtb = np.zeros((nr, nb, nb)), np.empty((nr, nb))
-    for j in range(nr):
-        qr, _, _, info = lapack.dgeqrf(systems[j].T, lwork=64 * (nb + 1), overwrite_a=True)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"dgeqrf failed (info {info})")
-        r_a[j] = np.triu(qr[:nb, :nb])
-        qtb[j] = qr[:nb, nb]
-    sv = np.linalg.svd(r_a, compute_uv=False)
-    ok = sv[:, -1] * _QR_CONDITION_LIMIT > sv[:, 0]
-    coef = np.empty((nr, nb))
-    if np.any(ok):  # back substitution (LU of a triangular matrix pivots nowhere)
-        coef[ok] = np.linalg.solve(r_a[ok], qtb[ok][:, :, None])[:, :, 0]
-    if not np.all(ok):  # the SVD path (rcond semantics) where the basis is near deficient
-        for j in np.flatnonzero(~ok):
-            coef[j] = _weighted_lstsq(phi, response[:, j : j + 1], w[:, j], zero_rows)[:, 0]
-        norms[~ok] = 1.0  # those are unscaled already
-    return (coef / norms).T

@@ -37,6 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solver.time_domain import least_squares
+
 #: relative imaginary part below which a pole is taken as real
 _REAL_TOLERANCE = 1e-9
 
@@ -215,7 +217,7 @@ def fit_residues(
 
     ``weight`` (nf,) is shared by every column (one solve for all of them) or (nf, m)
     per column (the column-normalised systems solved batched by QR,
-    :func:`~solver.time_domain.rational._weighted_lstsq_columns`, the SVD where one is
+    :func:`~solver.time_domain.least_squares.weighted_lstsq_columns`, the SVD where one is
     near deficient); ``None`` is uniform.
     """
     s = 2j * np.pi * np.asarray(frequency, dtype=float)
@@ -240,9 +242,7 @@ def fit_residues(
     if weight.ndim == 1:
         coef = solve(weight, response)
     else:  # one system per column: batched QR, SVD where near deficient (issue 11)
-        from solver.time_domain.rational import _weighted_lstsq_columns
-
-        coef = _weighted_lstsq_columns(phi, response, weight, None)
+        coef = least_squares.weighted_lstsq_columns(phi, response, weight, None)
     n = phi.shape[1] - (1 if constant else 0)
     d = coef[n] if constant else np.zeros(response.shape[1])
     return PoleResidueModel(_all_poles(real, cplx), _complex_residues(coef[:n], real.size), d)
