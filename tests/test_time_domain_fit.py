@@ -117,3 +117,31 @@ def test_shared_track_point_receptance_fit(name, bound):
     assert fit.point.is_stable()
     assert fit.error < bound
     assert passivity_violation(fit) < 1e-3
+
+
+@pytest.mark.parametrize("bound, warned", [(1e-12, True), (0.05, False), (None, False)])
+def test_a_frequency_wise_bound_not_met_is_reported_and_warned(bound, warned):
+    """fit_track asked to meet a frequency-wise bound (``local_tolerance``: the error at
+    each frequency against |H_point(f)|, issue 11's 1 % at 2 kHz where the receptance is
+    far below its peak) records the bound and the error it reached; a bound no causal
+    model of finitely many poles can meet (1e-12) is warned naming the error, the bound
+    and the summary key; a bound met (5 %, reached with more poles on the viscous
+    ballasted track) or none asked (the bound against the peak alone) warns nothing."""
+    from app.schema import load_scenario, solver_scenario
+    from solver.time_domain.causal_fit import fit_track
+    from solver.time_domain.simulate import local_fit_warning
+    from solver.track import build_track
+
+    sc = solver_scenario(load_scenario(SCENARIOS / "ballasted_flat_300kmh.json"))
+    dt = 1.0 / sc.analysis.time_domain.sample_rate
+    fit = fit_track(build_track(sc.track), np.zeros(1), np.zeros(1), sc.analysis.frequencies,
+                    dt, local_tolerance=bound)  # fmt: skip
+    assert fit.local_tolerance == bound
+    assert np.isfinite(fit.local_max_error) and fit.local_max_error > 0.0
+    if bound == 0.05:
+        assert fit.local_max_error <= bound
+    warning = local_fit_warning(fit)
+    assert (warning is not None) == warned
+    if warned:
+        assert f"{100 * fit.local_max_error:.1f} %" in warning
+        assert "bound 1e-10 %" in warning and "time_domain.fit_local_error" in warning

@@ -131,6 +131,13 @@ def test_four_wheels_on_causal_damping_match_frequency_domain(causal_four):
                     for i in range(hist.force.shape[0])]).T  # fmt: skip
     want = _frequency_domain(sc, track, vehicle, prep.x[:, 0], amp)
     np.testing.assert_array_less(np.abs(got / want - 1.0), 0.01)
+    # the fit of a causal receptance meets the frequency-wise bound and says so where the
+    # user reads it (summary time_domain.fit_local_error, simulate._summary)
+    from solver.time_domain.simulate import LOCAL_TOLERANCE, _summary
+
+    assert prep.fit.local_tolerance == LOCAL_TOLERANCE
+    summary = _summary(prep, hist, hist.force + prep.problem.static_loads[:, None])
+    assert 0.0 < summary["time_domain.fit_local_error"] <= LOCAL_TOLERANCE
 
 
 def test_four_wheel_kernels_are_passive_on_a_dense_grid(causal_four):
@@ -184,6 +191,7 @@ def test_several_wheels_on_a_hysteretic_track_run_on_its_causal_fit():
     assert np.max(np.abs(force - p0)) < 1e-3 * p0
     if s["time_domain.fit_max_error"] > 0.01:
         assert any("Bode" in w and "analysis.damping.model" in w for w in result.warnings)
+    assert "time_domain.fit_local_error" not in s  # hysteretic: the bound against the peak
 
 
 def test_a_matrix_the_enforcement_cannot_make_passive_is_refused(monkeypatch):

@@ -96,6 +96,9 @@ class TrackFit:
     #: ``max_f |H_fit - H| / |H_point(f)|`` in band over the fitted receptances (point and
     #: transfers; :func:`local_error`) [-]
     local_max_error: float = float("nan")
+    #: the frequency-wise bound on ``local_max_error`` that the fit was asked to meet
+    #: (``None``: the bound against the peak alone) [-]
+    local_tolerance: float | None = None
 
     @property
     def poles(self) -> np.ndarray:
@@ -317,7 +320,7 @@ def fit_track(
         key = (bad, not met, (score if met else err) if not bad else gain(point, peak))
         if key < best_key:
             best = TrackFit(freq, in_band, w_point, point, discrete, exact, err, c_err,
-                            tolerance, positions, zero, zero_w, local)  # fmt: skip
+                            tolerance, positions, zero, zero_w, local, local_tolerance)  # fmt: skip
             best_key = key
         if score <= (tolerance if local_tolerance is None else 1.0) and not bad:
             break

@@ -380,6 +380,24 @@ def fit_warning(fit: TrackFit, transfer_error: float, hysteretic: list[str]) -> 
     )
 
 
+def local_fit_warning(fit: TrackFit) -> str | None:
+    """The warning when a fit asked to meet the frequency-wise bound (a causal receptance,
+    :func:`~.causal_fit.fit_track`'s ``local_tolerance``) still misses it with the most
+    poles tried (CONTRACT §6.1 warnings)."""
+    bound = fit.local_tolerance
+    if bound is None or not fit.local_max_error > bound:
+        return None
+    band = fit.band
+    return (
+        f"time domain: the causal model of the track's receptances misses them by "
+        f"{100 * fit.local_max_error:.1f} % of the point receptance (plus the contact "
+        f"compliance) at some frequency in {band[0]:g}-{band[-1]:g} Hz with "
+        f"{fit.point.n_poles} poles, the most tried (bound {100 * bound:g} %): the time "
+        "domain differs from the frequency domain by about this much there (summary "
+        "time_domain.fit_local_error)"
+    )
+
+
 def fit_series(fit: TrackFit, scenario: Scenario) -> Series:
     """``track.receptance.fit``: the continuous causal model of the point receptance at
     the first kernel position on the analysis grid [m/N], its poles [rad/s], residues
@@ -650,6 +668,9 @@ def _track_note(scenario: Scenario, fit, transfer_error: float, tail: float, n_t
     warning = fit_warning(fit, transfer_error, hysteretic_parts(scenario))
     if warning:
         warnings.append(warning)
+    warning = local_fit_warning(fit)
+    if warning:
+        warnings.append(warning)
     if tail > KERNEL_TOLERANCE:
         warnings.append(
             f"the moving Green's functions were cut at {n_taps * dt:.3g} s ({n_taps} taps, "
@@ -757,6 +778,8 @@ def _summary(prep: Prepared, hist, total: np.ndarray) -> dict[str, Any]:
         "time_domain.fit_poles": int(fit.point.n_poles),
         "time_domain.kernel_length_s": n_taps * dt,
     }
+    if fit.local_tolerance is not None:
+        summary["time_domain.fit_local_error"] = float(fit.local_max_error)
     if nw > 1:
         summary["time_domain.transfer_kernel_causality"] = family.causality
     if prep.passivity is not None:
