@@ -42,7 +42,7 @@ def main() -> None:
     from solver.vehicle import build_vehicle
     from tests.test_time_domain_causal_track import _Masses
     from tests.test_time_domain_doubles import sinusoid
-    from tests.test_time_domain_multiwheel import _amplitudes, _frequency_domain
+    from tests.test_time_domain_multiwheel import _amplitudes, _frequency_domain, coupled_forces
 
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario")
@@ -96,37 +96,23 @@ def main() -> None:
     fs = 1.0 / prep.dt
     got = np.array([_amplitudes(hist.force[i], fs, np.array(LINES), 0.25)
                     for i in range(hist.force.shape[0])]).T  # fmt: skip
-    import tests.test_time_domain_multiwheel as mw
-
-    mw.LINES = np.array(LINES)
     if sc.track.support == "discrete":
-        want = _stationary(sc, track, vehicle, prep, amp, fs)
+        want = _stationary(sc, track, vehicle, prep, amp, fs, coupled_forces)
     else:
-        want = _frequency_domain(sc, track, vehicle, prep.x[:, 0], amp)
+        want = _frequency_domain(sc, track, vehicle, prep.x[:, 0], amp, LINES)
     for k, f0 in enumerate(LINES):
         err = 100 * np.abs(got[k] / want[k] - 1.0)
         print(f"  {f0:6.0f} Hz: TD vs FD " + " ".join(f"{e:6.2f}" for e in err) + " %")
 
 
-def _stationary(sc, track, vehicle, prep, amp, fs):
+def _stationary(sc, track, vehicle, prep, amp, fs, coupled_forces):
     """The frequency domain's forces (n_lines, nw) [N] with the stationary receptance
     matrix at the wheels' positions in the middle of the steady window."""
-    from solver.contact import linear_contact_stiffness, scenario_hertz_constant
     from solver.interaction import track_receptance_matrix
 
     x_mid = prep.x[:, prep.x.shape[1] - int(0.5 * 0.25 * fs)]
     a_t = track_receptance_matrix(track, np.array(LINES), x_mid)
-    m = vehicle.matrices()
-    dofs = np.asarray(m.contact_dofs)
-    p0 = np.asarray(vehicle.static_loads, dtype=float)
-    a_c = np.diag(1.0 / linear_contact_stiffness(scenario_hertz_constant(sc), p0))
-    out = []
-    for k, f0 in enumerate(LINES):
-        w = 2 * np.pi * f0
-        a_w = np.linalg.inv(m.stiffness + 1j * w * m.damping - w**2 * m.mass)[np.ix_(dofs, dofs)]
-        r = amp * np.exp(2j * np.pi * prep.x[:, 0] * f0 / sc.speed)
-        out.append(np.linalg.solve(a_t[k] + a_w + a_c, r))
-    return np.array(out)
+    return coupled_forces(sc, vehicle, a_t, prep.x[:, 0], amp, np.array(LINES))
 
 
 if __name__ == "__main__":

@@ -26,7 +26,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from solver.contact import linear_contact_stiffness, scenario_hertz_constant
 from solver.time_domain.loop import run_fast
 from solver.time_domain.simulate import excitation, prepare
 from tests.test_time_domain_causal_track import _Masses
@@ -39,6 +38,7 @@ from tests.test_time_domain_multiwheel import (
     _frequency_domain,
     _scenario,
     _vehicle,
+    coupled_forces,
 )
 
 AMPLITUDE = 1e-8  # [m] each line
@@ -91,16 +91,8 @@ def _stationary_error(name, model, offsets):
     got = _lines_run(sc, prep)
     x_mid = prep.x[:, prep.x.shape[1] - int(0.5 * WINDOW * FS)]
     a_t = track_receptance_matrix(track, LINES, x_mid)
-    m = vehicle.matrices()
-    a_c = np.eye(len(offsets)) / linear_contact_stiffness(
-        scenario_hertz_constant(sc), vehicle.static_loads
-    )
-    want = []
-    for k, f0 in enumerate(LINES):
-        a_w = -m.mass / m.mass[0, 0] ** 2 / (2 * np.pi * f0) ** 2  # free masses
-        r = AMPLITUDE * np.exp(2j * np.pi * prep.x[:, 0] * f0 / sc.speed)
-        want.append(np.linalg.solve(a_t[k] + a_w + a_c, r))
-    return np.abs(got / np.array(want) - 1.0), prep
+    want = coupled_forces(sc, vehicle, a_t, prep.x[:, 0], AMPLITUDE, LINES)
+    return np.abs(got / want - 1.0), prep
 
 
 def test_a_wheel_off_the_leading_wheels_grid_reads_the_roughness_itself():

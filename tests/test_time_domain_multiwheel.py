@@ -70,15 +70,27 @@ def _amplitudes(force, fs, lines, window):
     return c[3::2] - 1j * c[4::2]
 
 
-def _frequency_domain(sc, track, vehicle, x0, amp):
-    """The forces [N] (n_lines, nw) of railvib's frequency domain for the lines: the track
-    in the moving frame, the vehicle the time domain steps (its equivalent viscous
-    damping), the linearised contact springs."""
-    from solver.time_domain.vehicle_step import equivalent_viscous
+def _frequency_domain(sc, track, vehicle, x0, amp, lines=None):
+    """The forces [N] (n_lines, nw) of railvib's frequency domain for the ``lines`` [Hz]
+    (default :data:`LINES`): the track in the moving frame, the vehicle the time domain
+    steps (its equivalent viscous damping), the linearised contact springs."""
     from solver.track.moving import moving_matrix
 
+    lines = LINES if lines is None else np.asarray(lines, dtype=float)
     offsets = np.asarray(vehicle.wheel_offsets, dtype=float)
-    a_t, _ = moving_matrix(track, LINES, offsets, sc.speed)
+    a_t, _ = moving_matrix(track, lines, offsets, sc.speed)
+    return coupled_forces(sc, vehicle, a_t, x0, amp, lines)
+
+
+def coupled_forces(sc, vehicle, a_t, x0, amp, lines):
+    """The wheels' forces [N] (n_lines, nw) solving ``(A_track + A_wheel + A_contact) P =
+    r`` at each of ``lines`` [Hz] (e.g. Nielsen & Igeland 1995): ``a_t`` (n_lines, nw, nw)
+    [m/N] the track's receptance matrix, the vehicle's receptances at its contact degrees
+    of freedom (its loss factors as the equivalent viscous damping the time domain
+    steps), the linearised Hertz springs, ``r`` the roughness ``amp`` [m] of each line at
+    the wheels' first positions ``x0`` [m] (``exp(+i w t)``)."""
+    from solver.time_domain.vehicle_step import equivalent_viscous
+
     m = vehicle.matrices()
     c = np.asarray(m.damping, dtype=float)
     if np.any(np.asarray(m.loss_stiffness) != 0.0):
@@ -87,7 +99,7 @@ def _frequency_domain(sc, track, vehicle, x0, amp):
     p0 = np.asarray(vehicle.static_loads, dtype=float)
     a_c = np.diag(1.0 / linear_contact_stiffness(scenario_hertz_constant(sc), p0))
     out = []
-    for k, f0 in enumerate(LINES):
+    for k, f0 in enumerate(lines):
         w = 2 * np.pi * f0
         a_w = np.linalg.inv(m.stiffness + 1j * w * c - w**2 * m.mass)[np.ix_(dofs, dofs)]
         r = amp * np.exp(2j * np.pi * x0 * f0 / sc.speed)
