@@ -293,9 +293,14 @@ class DiscreteTrack:
             rhs = np.zeros(ns + 2, complex)
             rhs[:ns] = static_free_rail(self.track.rail, xs - zeta)
             rhs[ns], rhs[ns + 1] = 1.0, zeta
-            from scipy.linalg import lu_solve
+            from scipy.linalg import get_lapack_funcs
 
-            sol = lu_solve(lu, rhs)
+            # scipy.linalg.lu_solve's own LAPACK call, without its per-call wrapper
+            # (~0.4 ms each, hundreds of load positions for the seat forces)
+            (getrs,) = get_lapack_funcs(("getrs",), (lu[0], rhs))
+            sol, info = getrs(lu[0], lu[1], rhs)
+            if info != 0:
+                raise ValueError(f"static lattice: LAPACK getrs info {info}")
             self._static[zeta] = (xs, sol[:ns], sol[ns], sol[ns + 1])
         return self._static[zeta]
 

@@ -76,12 +76,22 @@ def seat_reactions(
         right = np.sum(r_plus * lam ** np.maximum(m - 1, 0)[None, None, :], axis=1)
         left = np.sum(r_minus * lam ** np.maximum(-m, 0)[None, None, :], axis=1)
         out[dyn] = np.where(m >= 1, right, left)
-    for i in np.flatnonzero(f == 0):
-        for q in range(x.size):
-            xs, reac, _, _ = track._static_solution(float(zeta[q]))
-            k = int(m[q]) + (xs.size - 1) // 2
-            out[i, q] = reac[k] if 0 <= k < xs.size else 0.0
+    if np.any(f == 0):
+        out[f == 0] = _static_reactions(track, zeta, m)
     return out
+
+
+def _static_reactions(track: DiscreteTrack, zeta: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Static pad force at the seat ``m`` seats from each load's bay per unit load at
+    ``zeta`` [m] in the bay (the exact static lattice, seats ``-N..N``; 0 beyond them),
+    (nl,): one solution per distinct phase (the loads of every bay share them)."""
+    phases, which = np.unique(zeta, return_inverse=True)
+    sols = [track._static_solution(float(z)) for z in phases]
+    n_seats = sols[0][0].size
+    reac = np.stack([sol[1] for sol in sols])  # (phases, seats)
+    k = m.astype(np.int64) + (n_seats - 1) // 2
+    inside = (k >= 0) & (k < n_seats)
+    return np.where(inside, reac[which.ravel(), np.clip(k, 0, n_seats - 1)], 0.0)
 
 
 def sleeper_forces(
@@ -328,15 +338,19 @@ def seat_force_blocks(
         kp = track.layers.pad.complex_stiffness(omega) + 0j * omega
         mass_w2 = track.layers.sleeper_mass * omega**2
     base = None if transmission is None else transmission(omega)
+    powers: dict[int, np.ndarray] = {}  # the multipliers' powers, one per bay distance
     for b in np.flatnonzero(last >= 0):
-        bay = b + b_lo
+        bay = int(b + b_lo)
         w0 = int(first[b]) - pre  # the block's first sample
         spec = _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay)  # (phases, nf)
         m = seat - bay
         coef = coefs[0] if m >= 1 else coefs[1]
-        power = np.exp((m - 1 if m >= 1 else -m) * log_lam)  # (J, nfd)
+        e = m - 1 if m >= 1 else -m  # lambda^(m-1) or lambda^-m, (J, nfd)
+        power = powers[e] if e in powers else powers.setdefault(e, np.exp(e * log_lam))
         pad_w = np.empty(freq.size, complex)
-        waves = np.einsum("qjf,qf->jf", coef, spec[:, dyn])  # sum_q r_jq U_q
+        waves = coef[0] * spec[0, dyn]  # sum_q r_jq U_q (faster than einsum's loop)
+        for q in range(1, spec.shape[0]):
+            waves += coef[q] * spec[q, dyn]
         pad_w[dyn] = np.einsum("jf,jf->f", power, waves)
         pad_w[zero] = _static_share(static, spec[:, zero], bay * grid_per_bay - lo)
         if local:
