@@ -69,7 +69,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     try:
         result = run(solver_scenario(scenario_si), progress=_ProgressPrinter(args.quiet))
-        doc = document_from_result(scenario_si, result)
+        doc = document_from_result(scenario_si, result, arrays=True)
     except SolverError as exc:
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_FAILURE
@@ -85,18 +85,27 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _as_lists(value: Any) -> Any:
+    """A numpy array (or scalar) the JSON writer does not take itself, as Python's."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
 def result_json(doc: dict[str, Any]) -> bytes:
     """The result document as UTF-8 JSON: by orjson when installed (the float formatting
     of ``json.dumps`` costs ~1-2 us per number: 2-5 s for the 2 x 10^6 numbers of a
     2 x 10^5-step time-domain run, issue 11; orjson's is ~20x faster and gives the
-    same numbers, shortest round-trip form), else by ``json.dumps``. Non-finite numbers
-    never reach it (series are checked, the summary is made JSON-safe:
+    same numbers, shortest round-trip form), else by ``json.dumps``. Series values may
+    be float64 numpy arrays (``document_from_result(..., arrays=True)``): orjson writes
+    them as it writes lists of floats, byte for byte, without the lists. Non-finite
+    numbers never reach it (series are checked, the summary is made JSON-safe:
     :mod:`app.documents`); ``json.dumps`` still refuses them."""
     try:
         import orjson
     except ImportError:  # pragma: no cover - the dependency is declared
-        return json.dumps(doc, allow_nan=False).encode("utf-8")
-    return orjson.dumps(doc)
+        return json.dumps(doc, allow_nan=False, default=_as_lists).encode("utf-8")
+    return orjson.dumps(doc, default=_as_lists, option=orjson.OPT_SERIALIZE_NUMPY)
 
 
 def cmd_migrate(_args: argparse.Namespace) -> int:

@@ -59,8 +59,20 @@ def series_parts(series: Series) -> tuple[dict[str, Any], np.ndarray, list[np.nd
     return meta, values, [np.asarray(a.values, dtype=float) for a in series.axes]
 
 
-def series_json(meta: dict[str, Any], values: np.ndarray, axes: list[np.ndarray]) -> dict:
-    """One series in the form of CONTRACT §3."""
+def _json_array(values: np.ndarray, arrays: bool) -> Any:
+    """``values`` as nested lists, or (``arrays``) as itself when it is a C-contiguous
+    float64 array: orjson writes those (``OPT_SERIALIZE_NUMPY``) with the same text as
+    the lists, 2-3 times faster and without the lists (:func:`app.cli.result_json`)."""
+    if arrays and values.dtype == np.float64 and values.flags.c_contiguous:
+        return values
+    return values.tolist()
+
+
+def series_json(
+    meta: dict[str, Any], values: np.ndarray, axes: list[np.ndarray], arrays: bool = False
+) -> dict:
+    """One series in the form of CONTRACT §3 (``arrays``: float64 arrays left as numpy
+    arrays, for :func:`app.cli.result_json`; else lists)."""
     doc: dict[str, Any] = {
         "name": meta["name"],
         "kind": meta["kind"],
@@ -68,7 +80,7 @@ def series_json(meta: dict[str, Any], values: np.ndarray, axes: list[np.ndarray]
         "unit": meta["unit"],
     }
     axis_docs = [
-        {"name": a["name"], "unit": a["unit"], "values": v.tolist()}
+        {"name": a["name"], "unit": a["unit"], "values": _json_array(v, arrays)}
         for a, v in zip(meta["axes"], axes, strict=True)
     ]
     if len(axis_docs) == 1:
@@ -79,7 +91,7 @@ def series_json(meta: dict[str, Any], values: np.ndarray, axes: list[np.ndarray]
         doc["real"] = values.real.tolist()
         doc["imag"] = values.imag.tolist()
     else:
-        doc["values"] = values.tolist()
+        doc["values"] = _json_array(values, arrays)
     if meta.get("reference") is not None:
         doc["reference"] = meta["reference"]
     if meta.get("attrs"):
@@ -127,23 +139,28 @@ def result_document(
     series: list[tuple[dict[str, Any], np.ndarray, list[np.ndarray]]],
     solver_version: str | None = None,
     warnings: list[str] | None = None,
+    arrays: bool = False,
 ) -> dict[str, Any]:
-    """The whole result document of CONTRACT §3 (``warnings``: CONTRACT §6.1)."""
+    """The whole result document of CONTRACT §3 (``warnings``: CONTRACT §6.1;
+    ``arrays``: as :func:`series_json`)."""
     return {
         "schema_version": 1,
         "solver_version": solver_version or __version__,
         "scenario": scenario_si,
         "summary": _json_safe(summary),
         "warnings": list(warnings or []),
-        "series": [series_json(*s) for s in series],
+        "series": [series_json(*s, arrays=arrays) for s in series],
     }
 
 
-def document_from_result(scenario_si: dict[str, Any], result: Result) -> dict[str, Any]:
-    """The result document for an in-process run."""
+def document_from_result(
+    scenario_si: dict[str, Any], result: Result, arrays: bool = False
+) -> dict[str, Any]:
+    """The result document for an in-process run (``arrays``: as :func:`series_json`)."""
     return result_document(
         scenario_si,
         result.summary,
         [series_parts(s) for s in result.series],
         warnings=result.warnings,
+        arrays=arrays,
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import uuid
 
 import numpy as np
@@ -124,6 +125,27 @@ def test_result_document_top_level():
     doc = result_document({"name": "n"}, {"a": np.float64(2.0)}, [series_parts(_series()[1])])
     assert doc["schema_version"] == 1 and doc["summary"] == {"a": 2.0}
     assert isinstance(doc["solver_version"], str)
+
+
+def test_result_json_of_arrays_is_the_json_of_lists():
+    # the CLI leaves float64 series as numpy arrays for orjson (issue 11: the lists of a
+    # 2 x 10^5-step run cost ~0.1 s); the text must be the lists' byte for byte, for
+    # complex, two-axis, band, extreme and non-contiguous values too
+    from app.cli import result_json
+
+    extreme = np.array([5e-324, 1e-320, -0.0, 0.0, 1.0, 1e16, 1e22, 123456789.0, 1.0 / 3.0])
+    series = [*_series(),
+              Series("e.extreme", "time_history", "force", "N",
+                     (Axis("time", "s", np.arange(9.0)),), extreme, sample_rate=1.0),
+              Series("f.strided", "time_history", "force", "N",
+                     (Axis("time", "s", np.arange(5.0)),), np.arange(10.0)[::2] / 7.0,
+                     sample_rate=1.0)]  # fmt: skip
+    parts = [series_parts(s) for s in series]
+    lists = result_document({"name": "n"}, {"a": 1.5}, parts)
+    arrays = result_document({"name": "n"}, {"a": 1.5}, parts, arrays=True)
+    assert isinstance(arrays["series"][1]["values"], np.ndarray)
+    assert result_json(arrays) == result_json(lists)
+    assert json.loads(result_json(arrays))["series"][4]["values"] == extreme.tolist()
 
 
 def test_listing_count_is_exact_below_its_cap_and_a_lower_bound_past_it(db_url):
