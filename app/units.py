@@ -4,18 +4,27 @@ dimension, return SI floats (CONTRACT §1).
 ``Q(STIFFNESS_PER_LENGTH)`` is an annotated ``float`` type for pydantic: it accepts a JSON
 number (taken as SI) or a unit string, rejects NaN and infinities, and converts to the
 SI base unit of its dimension. A wrong dimension is an error naming both dimensions.
+
+pint is imported on first use (``ureg``, :func:`registry`): the factor of a unit to its
+SI unit, once pint has given it, is kept on disk beside pint's cache
+(:func:`_table_path`), so a run whose units have all been read before does not import
+pint at all (issue 11, start-up: importing pint and loading its registry cost ~0.35 s
+of CPU at every start).
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
+import json
 import math
 import os
 import re
 from dataclasses import dataclass
 from functools import cache, lru_cache
+from pathlib import Path
 from typing import Annotated, Any
 
-import pint
 from pydantic import BeforeValidator, Field, WithJsonSchema
 
 
@@ -25,6 +34,8 @@ def _registry() -> Any:
     directory; empty for none). Parsing the definitions costs ~0.3-0.5 s of CPU at every
     start, reading the cache ~0.03 s (issue 11, start-up); an unusable folder falls back
     to parsing."""
+    import pint
+
     folder = os.environ.get("RAILVIB_UNITS_CACHE", ":auto:")
     if folder:
         try:
@@ -34,7 +45,80 @@ def _registry() -> Any:
     return pint.UnitRegistry()
 
 
-ureg: Any = _registry()
+@cache
+def registry() -> Any:
+    """pint's unit registry (:func:`_registry`), built on first use."""
+    return _registry()
+
+
+def __getattr__(name: str) -> Any:
+    """``ureg``: pint's registry, imported and built when first asked for."""
+    if name == "ureg":
+        return registry()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+#: the table of factors on disk: its format; a change of pint (its definitions file or
+#: its code) starts a new table
+_TABLE_FORMAT = 1
+
+
+def _table_path() -> Path | None:
+    """The file of unit factors pint gave before (``RAILVIB_UNITS_CACHE``'s folder, by
+    default ``railvib`` in the user's cache directory; none when that is empty or pint
+    is not installed). Its name carries a digest of the installed pint's definitions
+    file and module (path, size, modification time)."""
+    folder = os.environ.get("RAILVIB_UNITS_CACHE", ":auto:")
+    spec = importlib.util.find_spec("pint")
+    if not folder or spec is None or spec.origin is None:
+        return None
+    if folder == ":auto:":
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "railvib"
+    else:
+        base = Path(folder)
+    origin = Path(spec.origin)
+    key = [str(_TABLE_FORMAT)]
+    for path in (origin, origin.parent / "default_en.txt"):
+        try:
+            st = path.stat()
+        except OSError:
+            return None
+        key.append(f"{path}:{st.st_size}:{st.st_mtime_ns}")
+    digest = hashlib.sha1("|".join(key).encode()).hexdigest()[:16]
+    return base / f"units-{digest}.json"
+
+
+@cache
+def _table() -> dict[str, float]:
+    """The factors on disk (:func:`_table_path`), ``"unit|si_unit"`` to the factor;
+    empty when there are none or they cannot be read."""
+    path = _table_path()
+    if path is None:
+        return {}
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    if not isinstance(data, dict):
+        return {}
+    return {k: float(v) for k, v in data.items() if isinstance(v, float)}
+
+
+def _remember(key: str, factor: float) -> None:
+    """Add a factor pint gave to the table and write it (atomically; a folder that
+    cannot be written only costs pint's parse again next time)."""
+    table = _table()
+    table[key] = factor
+    path = _table_path()
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(table, sort_keys=True))
+        os.replace(tmp, path)
+    except OSError:
+        pass
 
 
 @dataclass(frozen=True)
@@ -51,7 +135,7 @@ class Dimension:
 
 @cache
 def _dimensionality(unit: str) -> Any:
-    return ureg.Quantity(1.0, unit).dimensionality
+    return registry().Quantity(1.0, unit).dimensionality
 
 
 LENGTH = Dimension("length", "m")
@@ -120,6 +204,9 @@ def _parse_quantity(value: str, dimension: Dimension) -> float:
         )
     magnitude = float(match["number"])
     unit = (match["unit"] or "").replace("\u00b7", "*")
+    known = _table().get(f"{unit}|{dimension.si_unit}")
+    if known is not None:  # pint's factor of an earlier run: same dimension
+        return magnitude * known
     try:
         dimensionality, factor = _conversion(unit, dimension.si_unit)
     except Exception as exc:  # pint raises many kinds for an unknown unit
@@ -132,6 +219,8 @@ def _parse_quantity(value: str, dimension: Dimension) -> float:
             f"{dimension.name} ({dimension.si_unit}) has dimension "
             f"{_format_dim(dimension.dimensionality)}"
         )
+    if math.isfinite(factor):
+        _remember(f"{unit}|{dimension.si_unit}", factor)
     return magnitude * factor
 
 
@@ -141,7 +230,7 @@ def _conversion(unit: str, si_unit: str) -> tuple[Any, float]:
 
     Every unit of the schema is multiplicative, so converting the factor once is exact;
     pint's parse and conversion of one unit cost ~1 ms, which dominated validation."""
-    q = ureg.Quantity(1.0, unit)
+    q = registry().Quantity(1.0, unit)
     if q.dimensionality != _dimensionality(si_unit):
         return q.dimensionality, math.nan
     return q.dimensionality, float(q.to(si_unit).magnitude)

@@ -51,6 +51,50 @@ def test_unit_strings_convert_to_si(text, si):
     assert to_si(text, dim) == pytest.approx(si, rel=1e-12)
 
 
+def test_units_read_before_need_no_pint(tmp_path):
+    # issue 11 (start-up): the factors pint gave are kept on disk, so validating a
+    # scenario whose units were all read before does not import pint; the SI values are
+    # the same to the bit, and a wrong dimension is still caught (by pint) and named
+    import os
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT, SCENARIOS
+
+    code = (
+        "import json, sys\n"
+        "from app.schema import load_scenario\n"
+        "from app.units import LENGTH, QuantityError, to_si\n"
+        f"doc = load_scenario({str(SCENARIOS / 'ballasted_flat_300kmh.json')!r})\n"
+        "pint = 'pint' in sys.modules\n"
+        "try:\n"
+        "    to_si('3 kg', LENGTH)\n"
+        "    wrong = ''\n"
+        "except QuantityError as exc:\n"
+        "    wrong = str(exc)\n"
+        "print(json.dumps([pint, doc, wrong]))\n"
+    )
+    env = {**os.environ, "RAILVIB_UNITS_CACHE": str(tmp_path), "PYTHONPATH": str(ROOT)}
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env=env, cwd=ROOT, check=True)  # fmt: skip
+        return json.loads(out.stdout)
+
+    first, second = run(), run()
+    assert first[0] is True and second[0] is False  # pint only the first time
+    assert second[1] == first[1]  # the same SI numbers (JSON round trip: exact)
+    assert first[1]["speed"] == pytest.approx(300 / 3.6, rel=1e-15)
+    assert first[1]["track"]["pad"]["stiffness"] == pytest.approx(1e8, rel=1e-15)
+    assert "[mass]" in second[2] and "[length]" in second[2]
+    assert list(tmp_path.glob("units-*.json"))
+    # an unreadable table is no table: pint again, same numbers
+    for table in tmp_path.glob("units-*.json"):
+        table.write_text("{not json")
+    third = run()
+    assert third[0] is True and third[1] == first[1]
+
+
 def test_wrong_dimension_names_both_dimensions():
     with pytest.raises(QuantityError) as err:
         to_si("100 kN/mm", STIFFNESS_PER_LENGTH)
