@@ -646,8 +646,11 @@ def _static_state(family: KernelFamily, offsets, x_start: float, step: float, n_
     x_all = x_start - offsets[:, None] + step * steps[None, :]
     p1, p2, w1, w2 = phase_weights(x_all, family.positions, family.period)
     weights = np.zeros((nw, family.positions.size, steps.size))
-    for w, p in ((w1, p1), (w2, p2)):
-        np.add.at(weights, (np.arange(nw)[:, None], p, np.arange(steps.size)[None, :]), w)
+    wheel, step_index = np.arange(nw)[:, None], np.arange(steps.size)[None, :]
+    # p1 != p2 with several positions; with one, p1 = p2 = 0 and w2 = 0: w2 written
+    # first, then w1 is the sum (what np.add.at gave, bit for bit)
+    weights[wheel, p2, step_index] = w2
+    weights[wheel, p1, step_index] += w1
     stat = static_rail_displacement(
         family.taps, weights, p0, family.static_correction, weights[:, :, n_taps - 1 :]
     )
