@@ -111,15 +111,21 @@ def bench(label: str, problem: Problem, sizes, direct_max: int) -> None:
               f"{(n / t_fast) / direct_rate:>8.1f} {peak / 1e6:>13.1f} {diff:>11.1e}")  # fmt: skip
 
 
-def _child_cpu(command: list[str]) -> tuple[float, float, str]:
-    """CPU seconds (user + system) and wall seconds of a child process, its stdout."""
+def _child_cpu(command: list[str], tree: str | None = None) -> tuple[float, float, str]:
+    """CPU seconds (user + system) and wall seconds of a child process, its stdout;
+    ``tree``: the child imports that checkout's ``app`` and ``solver`` (``PYTHONPATH``:
+    a worktree's ``.venv`` may be a link to another's, whose editable install points
+    there)."""
     import os
     import resource
     import subprocess
 
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(Path(tree).resolve())
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    out = subprocess.run(command, check=True, env=dict(os.environ), capture_output=True,
+    out = subprocess.run(command, check=True, env=env, capture_output=True,
                          text=True).stdout  # fmt: skip
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -156,7 +162,7 @@ def end_to_end(trees: list[str], repeat: int = 1) -> None:
             for tree in trees:
                 out = folder / "result.json"
                 cpu, wall, _ = _child_cpu([str(Path(tree) / ".venv" / "bin" / "railvib"), "run",
-                                           str(scenario), "-o", str(out), "-q"])  # fmt: skip
+                                           str(scenario), "-o", str(out), "-q"], tree)  # fmt: skip
                 steps = json.loads(out.read_text())["summary"].get("time_domain_steps", 0)
                 if tree not in best or cpu < best[tree][0]:
                     best[tree] = (cpu, wall, steps)
