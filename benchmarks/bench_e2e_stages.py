@@ -9,11 +9,13 @@ over 333.33 m, 2 x 10^5 steps, as :mod:`bench_time_domain`'s end-to-end figure) 
 model chain's parts wrapped by CPU timers (``time.process_time``, user + system of the
 process): the imports before the chain and the scenario's validation, the causal fit
 (``fit_track``: vector fitting), the moving kernels (``fitted_kernel_family``, with the
-first compiled call's loading of numba), the static state, the loop (``run_fast``), the
-pad/sleeper forces (``time_domain_seat_forces``), the rest of the chain, the result
-document and its JSON. The parts are exclusive except where indented (inside the one
-above). The trees run in turn ``N`` times (default 3) and each part's least CPU time
-is reported (the machine is shared: report ``uptime`` beside the figures).
+first compiled call's loading of numba; in them the track's exact receptances and
+their residues), the static state, the loop (``run_fast``), the pad/sleeper forces
+(``time_domain_seat_forces``), the rest of the chain, the result document and its JSON,
+and apart the numba dispatches (cache loads, inside the kernels and the loop). The
+parts are exclusive except where indented (inside the one above). The trees run in
+turn ``N`` times (default 3) and each part's least CPU time is reported (the machine is
+shared: report ``uptime`` beside the figures).
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ PARTS = [
     ("time domain: prepare", "solver.time_domain.simulate", "prepare", 1),
     ("causal fit (fit_track)", "solver.time_domain.simulate", "fit_track", 2),
     ("moving kernels", "solver.time_domain.simulate", "fitted_kernel_family", 2),
+    ("track receptances", "solver.time_domain.moving", "receptances", 3),
+    ("residues (fit_discrete)", "solver.time_domain.moving", "fit_discrete", 3),
     ("static state", "solver.time_domain.simulate", "_static_state", 2),
     ("loop (run_fast)", "solver.time_domain.simulate", "run_fast", 1),
     ("force spectrum", "solver.time_domain.simulate", "dynamic_force_bands", 1),
@@ -45,6 +49,10 @@ PARTS = [
     ("metrics", "solver.chain", "_metrics", 1),
     ("result document", "app.documents", "document_from_result", 0),
     ("result JSON", "app.cli", "result_json", 0),
+    # numba's first compiled call in the process loads its typing and target registries
+    # (~0.35 s; the cached machine code of each function then ~0.05 s): inside the parts
+    # above that make the calls (the moving kernels' lattice sums, the loop)
+    ("numba dispatches (cache loads)", "numba.core.dispatcher", "Dispatcher._compile_for_args", 0),
 ]
 
 
@@ -69,8 +77,11 @@ def child(tree: str, scenario: str) -> None:
 
     assert app.cli.__file__.startswith(tree), app.cli.__file__
     for label, module, name, _ in PARTS:
-        mod = importlib.import_module(module)
-        setattr(mod, name, timed(label, getattr(mod, name)))
+        owner = importlib.import_module(module)
+        *path, attr = name.split(".")  # "Class.method" wraps the method on the class
+        for part in path:
+            owner = getattr(owner, part)
+        setattr(owner, attr, timed(label, getattr(owner, attr)))
     spent["imports (before the run)"] = time.process_time() - t_start
     out = Path(tempfile.mkdtemp()) / "result.json"
     sys.argv = ["railvib", "run", scenario, "-o", str(out), "-q"]
