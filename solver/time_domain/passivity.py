@@ -77,6 +77,8 @@ EXTRA_PAIRS, EXTRA_DAMPING = 8, 0.05
 RIDGE = 1e-6
 #: log-spaced points below the dense grid's first nonzero frequency
 LOW_POINTS = 60
+#: rows (frequencies) per block of the cost's tall-skinny QR (:func:`_cost_factor`)
+COST_BLOCK = 2048
 
 
 @dataclass(frozen=True)
@@ -147,10 +149,18 @@ def largest_eigenvalue(taps: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndar
     kernels give energy back. (At ``theta = 0`` and ``pi`` it vanishes: no work is done
     there, and ``P`` of a non-reciprocal moving-frame matrix need not.)"""
     freq, n_fft = dense_frequencies(taps.shape[-1], dt)
-    h = kernel_transform(taps, freq, dt, n_fft)
+    return freq, _violation(kernel_transform(taps, freq, dt, n_fft), freq, dt)
+
+
+def _violation(h: np.ndarray, freq: np.ndarray, dt: float) -> np.ndarray:
+    """``sin(theta) lambda_max(P)`` [m/N] (nf, P) of the transforms ``h`` (nf, nw, nw, P)
+    at ``freq`` [Hz] (:func:`largest_eigenvalue`); the eigenvalues alone (no vectors)."""
     sin = np.sin(2.0 * np.pi * freq * dt)
-    lam = np.stack([hermitian_eigen(h[..., p])[0][:, -1] for p in range(h.shape[-1])], axis=1)
-    return freq, sin[:, None] * lam
+    lam = np.empty((freq.size, h.shape[-1]))
+    for p in range(h.shape[-1]):
+        hp = h[..., p]
+        lam[:, p] = np.linalg.eigvalsh((hp - np.conj(np.swapaxes(hp, -1, -2))) / 2j)[:, -1]
+    return sin[:, None] * lam
 
 
 def truncated_basis(frequency: np.ndarray, poles: np.ndarray, dt: float,
@@ -160,11 +170,13 @@ def truncated_basis(frequency: np.ndarray, poles: np.ndarray, dt: float,
     for a complex pair the two real coefficients of its residue, ``b_E + b_conjE`` and
     ``i b_E - i b_conjE`` (as :func:`~.vector_fit._basis`)."""
     real, cplx = _split(poles)
-    z = np.exp(2j * np.pi * np.asarray(frequency, dtype=float) * dt)[:, None]
+    f_dt = np.asarray(frequency, dtype=float) * dt
+    z = np.exp(2j * np.pi * f_dt)[:, None]
+    # z^-(L-1), its phase reduced to one turn first
+    z_tail = np.exp(-2j * np.pi * np.mod(f_dt * (n_taps - 1), 1.0))[:, None]
 
-    def geometric(e: np.ndarray) -> np.ndarray:
-        u = e[None, :] / z
-        return (1.0 - u ** (n_taps - 1)) / (1.0 - u) / z
+    def geometric(e: np.ndarray) -> np.ndarray:  # (1 - (E / z)^(L-1)) / (z - E)
+        return (1.0 - e[None, :] ** (n_taps - 1) * z_tail) / (z - e[None, :])
 
     cols = [geometric(np.exp(real * dt).astype(complex))]
     if cplx.size:
@@ -215,20 +227,20 @@ def _ldp(g: np.ndarray, h: np.ndarray) -> np.ndarray | None:
     return -r[:n] / r[-1]
 
 
-def _pick(freq: np.ndarray, lam: np.ndarray, threshold: np.ndarray) -> np.ndarray:
-    """Frequencies [Hz] of the violation ``lam > threshold`` to constrain (not where
-    ``threshold`` is 0: 0 Hz and the Nyquist frequency): its local maxima, then evenly
-    spread points of it, at most ``POINTS_PER_ROUND``."""
+def _pick(lam: np.ndarray, threshold: np.ndarray) -> np.ndarray:
+    """Indices of the violation ``lam > threshold`` to constrain (not where ``threshold``
+    is 0: 0 Hz and the Nyquist frequency): its local maxima, then evenly spread points
+    of it, at most ``POINTS_PER_ROUND``."""
     bad = (lam > threshold) & (threshold < 0.0)
     if not np.any(bad):
-        return np.zeros(0)
+        return np.zeros(0, dtype=int)
     peak = np.r_[lam[0] >= lam[1], (lam[1:-1] >= lam[:-2]) & (lam[1:-1] >= lam[2:]),
                  lam[-1] >= lam[-2]]  # fmt: skip
     maxima = np.flatnonzero(bad & peak)
     maxima = maxima[np.argsort(lam[maxima])[::-1]][: POINTS_PER_ROUND // 2]
     spread = np.flatnonzero(bad)
     spread = spread[:: max(1, spread.size // (POINTS_PER_ROUND - maxima.size))]
-    return freq[np.union1d(maxima, spread)]
+    return np.union1d(maxima, spread)
 
 
 def enforce(
@@ -264,7 +276,9 @@ def enforce(
     n_lead = int(lead_index.max()) + 1
     count = np.bincount(lead_index.ravel(), minlength=n_lead).astype(float)
     margin, tol = MARGIN * peak, TOLERANCE * peak
-    dense, lam_all = largest_eigenvalue(taps, dt)
+    dense, n_fft = dense_frequencies(n_taps, dt)
+    h_dense = kernel_transform(taps, dense, dt, n_fft)  # (nf, nw, nw, P)
+    lam_all = _violation(h_dense, dense, dt)
     sin = np.sin(2.0 * np.pi * dense * dt)
     sin[(np.abs(sin) < 1e-12) | (dense < f_low)] = 0.0
     above = dense >= f_low
@@ -273,33 +287,39 @@ def enforce(
     worst_f = float(dense[np.unravel_index(np.argmax(lam), lam.shape)[0]])
     phi_fit = truncated_basis(fit_frequency, poles, dt, n_taps)  # (nf, n)
     n = phi_fit.shape[1]
-    # the cost: the change on the fit grid and on the dense grid (between the fit's
-    # points and above the band, where a correction must not grow unseen), weighted as
-    # the fit is (interpolated onto the dense grid)
-    phi_dense = truncated_basis(dense, poles, dt, n_taps)
-    factors = [_cost_factor(np.concatenate([phi_fit, phi_dense]),
-                            np.concatenate([fit_weight[:, p], np.interp(dense, fit_frequency,
-                                                                        fit_weight[:, p])]))
-               for p in range(n_pos)]  # fmt: skip
     total = np.zeros((n_pos, n_lead, n))  # accumulated coefficients per position and lead
-    points: list[np.ndarray] = [np.zeros(0) for _ in range(n_pos)]
+    # constrained points per position (indices into the dense grid, whose transforms
+    # of the current kernels h_dense holds)
+    points: list[np.ndarray] = [np.zeros(0, dtype=int) for _ in range(n_pos)]
     rounds, feasible = 0, True
+    phi_dense, factors = None, []
     while float(lam.max()) > tol and rounds < iterations and feasible:
+        if phi_dense is None:
+            # the cost: the change on the fit grid and on the dense grid (between the
+            # fit's points and above the band, where a correction must not grow unseen),
+            # weighted as the fit is (interpolated onto the dense grid)
+            phi_dense = truncated_basis(dense, poles, dt, n_taps)
+            factors = [_cost_factor(np.concatenate([phi_fit, phi_dense]),
+                                    np.concatenate([fit_weight[:, p], np.interp(
+                                        dense, fit_frequency, fit_weight[:, p])]))
+                       for p in range(n_pos)]  # fmt: skip
         rounds += 1
         for p in range(n_pos):
-            new = _pick(dense, lam[:, p], -margin * sin)
+            new = _pick(lam[:, p], -margin * sin)
             if new.size == 0 and points[p].size == 0:
                 continue
             points[p] = np.union1d(points[p], new)
-            coef = _round(taps[..., p, :], lead_index, count, points[p], poles, dt,
-                          factors[p], margin)  # fmt: skip
+            at = points[p]
+            coef = _round(h_dense[at, :, :, p], phi_dense[at], dense[at], lead_index, count,
+                          dt, factors[p], margin)  # fmt: skip
             if coef is None:  # inconsistent constraints: no correction of this form
                 feasible = False
                 break
             total[p] += coef
             delta = correction_taps(coef.T, poles, dt, n_taps)  # (L, n_lead)
             taps[:, :, p, :] += delta.T[lead_index]
-        dense, lam_all = largest_eigenvalue(taps, dt)
+        h_dense = kernel_transform(taps, dense, dt, n_fft)
+        lam_all = _violation(h_dense, dense, dt)
         lam = lam_all * above[:, None]
     change = np.abs(np.einsum("fn,pln->fpl", phi_fit[in_band], total))
     report = PassivityReport(
@@ -314,26 +334,45 @@ def enforce(
 def _cost_factor(phi: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The triangle ``R`` and column scales ``c`` of the weighted basis ``W Phi`` (real
     and imaginary rows): the cost ``|W Phi x|^2 = |R (x c)|^2``; a ridge of
-    ``RIDGE`` of its largest entry keeps nearly collinear poles' directions bounded."""
-    a = weight[:, None] * phi
-    a = np.concatenate([a.real, a.imag], axis=0)
-    scale = np.linalg.norm(a, axis=0)
+    ``RIDGE`` of its largest entry keeps nearly collinear poles' directions bounded.
+
+    ``R`` is the triangle of ``[W Phi / c; RIDGE I]`` by a tall-skinny QR (Demmel et al.,
+    Communication-optimal parallel and sequential QR and LU factorizations, SIAM J. Sci.
+    Comput. 34, 2012): Householder QR of blocks of ``COST_BLOCK`` rows, then of their
+    stacked triangles (as backward stable as one QR of the whole, which on the dense
+    grid's 2.6e5 rows runs at the speed of memory)."""
+    n = phi.shape[1]
+    scale = np.sqrt(np.einsum("fn,f->n", phi.real**2 + phi.imag**2, weight**2))
     scale[scale == 0.0] = 1.0
-    r = scipy.linalg.qr(a / scale, mode="r")[0][: a.shape[1]]
-    r = scipy.linalg.qr(np.vstack([r, RIDGE * np.eye(r.shape[1])]), mode="r")[0][: a.shape[1]]
-    return r, scale
+    tri = []
+    for i in range(0, phi.shape[0], COST_BLOCK):
+        a = weight[i : i + COST_BLOCK, None] * phi[i : i + COST_BLOCK] / scale
+        tri.append(_triangle(np.concatenate([a.real, a.imag], axis=0)))
+    tri.append(RIDGE * np.eye(n))
+    return _triangle(np.vstack(tri))[:n], scale
 
 
-def _round(taps_p, lead_index, count, frequency, poles, dt, factor, margin):
+def _triangle(a: np.ndarray) -> np.ndarray:
+    """The triangle ``R`` (min(m, n), n) of the Householder QR of ``a`` (m, n) (LAPACK
+    ``dgeqrf``, as ``scipy.linalg.qr(a, mode="r")``, without its triangle of the whole)."""
+    from scipy.linalg.lapack import dgeqrf
+
+    qr, _, _, info = dgeqrf(a, overwrite_a=True)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dgeqrf failed (info {info})")
+    return np.triu(qr[: min(a.shape)])
+
+
+def _round(h, basis, frequency, lead_index, count, dt, factor, margin):
     """One linearised correction at one kernel position: coefficients (n_lead, n) of
     (2) minimising the weighted change (``factor`` of :func:`_cost_factor`) subject to
     (3) at ``frequency`` [Hz] (every eigenvalue above ``-2 margin`` there, and the
-    largest); ``None`` if infeasible."""
-    nw, _, n_taps = taps_p.shape
+    largest), where the kernels' transform is ``h`` (nc, nw, nw) [m/N] and the
+    correction's basis ``basis`` (nc, n) (:func:`truncated_basis`); ``None`` if
+    infeasible."""
+    nw = h.shape[1]
     n_lead = count.size
-    h = kernel_transform(taps_p[:, :, None, :], frequency, dt)[..., 0]  # (nc, nw, nw)
     lam, vec = hermitian_eigen(h)
-    basis = truncated_basis(frequency, poles, dt, n_taps)  # (nc, n)
     n = basis.shape[1]
     r, scale = factor
     sin = np.sin(2.0 * np.pi * frequency * dt)
