@@ -20,7 +20,7 @@ from solver.contact import linear_contact_stiffness
 from solver.errors import ModelInputError
 from solver.time_domain import simulate
 from solver.time_domain.loop import run_fast
-from solver.time_domain.rational import fit_discrete
+from solver.time_domain.rational import DiscreteColumnFit, fit_discrete
 from solver.time_domain.simulate import prepare
 from solver.time_domain.vector_fit import PoleResidueModel
 from tests.conftest import SCENARIOS
@@ -442,4 +442,39 @@ def test_batched_column_fits_fall_back_to_svd_on_a_deficient_basis():
     copies = model.residues[[0, 1]], model.residues[[4, 5]]
     assert np.max(np.abs(copies[0] - copies[1])) < 1e-8 * np.max(np.abs(model.residues))
     miss = np.max(np.abs(model(f) - exact), axis=0) / np.max(np.abs(exact), axis=0)
+    assert np.all(miss < 1e-4)
+
+
+def test_column_fits_from_triangles_equal_one_svd_fit_per_column():
+    """rational.DiscreteColumnFit (each weighted system triangularised once, then solved
+    again with the passivity rows stacked on its triangle or the direct term fixed:
+    least_squares.solve_triangles) returns, column for column, what fit_discrete returns
+    for each response alone (numpy's SVD lstsq on the whole system): residues and direct
+    terms to 1e-10 of the largest (well conditioned: backward-stable solvers agree to
+    rounding), free, with ``zero_imag`` rows and with the direct term fixed; and on the
+    rank-deficient basis of a pole given twice, the minimum-norm solution (the residue
+    split equally between the copies, 1e-8), as the SVD's."""
+    dt = 1 / 20e3
+    f = np.linspace(0.0, 9000.0, 400)
+    exact, poles = _two_oscillators(f)
+    weight = (1.0 + np.outer(f / f[-1], [1.0, 3.0])) / np.max(np.abs(exact), axis=0)
+    zi, zw = np.array([0.0, 2500.0, 9500.0]), np.array([3.0, 2.0, 1.0])
+    fixed = np.array([1e-10, 2e-10])  # [m/N], of the order of the receptances' (1e-8)
+    columns = DiscreteColumnFit(f, exact, poles, dt, weight)
+    for zero, constant in [((), None), ((zi, zw), None), ((zi, zw), fixed), ((), fixed)]:
+        both = columns.fit(*zero, constant=constant)
+        for j in range(2):
+            c = None if constant is None else constant[j : j + 1]
+            alone = fit_discrete(f, exact[:, j], poles, dt, weight[:, j], c, *zero)
+            scale = np.max(np.abs(alone.residues))
+            assert np.max(np.abs(both.residues[:, j] - alone.residues[:, 0])) < 1e-10 * scale
+            assert abs(both.constant[j] - alone.constant[0]) < 1e-10 * scale
+    one = columns.fit(zi, zw, columns=np.array([1]), constant=fixed[1:])
+    np.testing.assert_array_equal(
+        one.residues[:, 0], columns.fit(zi, zw, constant=fixed).residues[:, 1]
+    )
+    twice = DiscreteColumnFit(f, exact, np.concatenate([poles, poles[:2]]), dt, weight).fit()
+    copies = twice.residues[[0, 1]], twice.residues[[4, 5]]
+    assert np.max(np.abs(copies[0] - copies[1])) < 1e-8 * np.max(np.abs(twice.residues))
+    miss = np.max(np.abs(twice(f) - exact), axis=0) / np.max(np.abs(exact), axis=0)
     assert np.all(miss < 1e-4)

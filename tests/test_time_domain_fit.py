@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from solver.time_domain.rational import foh_taps, recursive_convolution
-from solver.time_domain.vector_fit import PoleResidueModel, fit_error, vector_fit
+from solver.time_domain.vector_fit import (
+    PoleResidueModel,
+    fit_error,
+    fit_residues,
+    fit_residues_passive_constant,
+    vector_fit,
+)
 from tests.conftest import SCENARIOS
 
 POLES = np.array([-5 + 628.3j, -5 - 628.3j, -50 + 5026.5j, -50 - 5026.5j, -300 + 0j])
@@ -35,6 +41,27 @@ def test_vector_fit_recovers_a_rational_function():
     model = vector_fit(f, true(f), 6)
     assert model.is_stable()
     assert fit_error(model, f, true(f))[0] < 1e-8
+
+
+def test_residues_with_a_non_negative_constant_from_one_triangularisation():
+    """fit_residues_passive_constant (one QR per weighted column, then the constant fixed
+    at 0 from the same triangle when any comes out negative) returns what fit_residues
+    with the constant (all constants >= 0) or without it (any negative) returns, to
+    1e-10 of the largest residue; the known rational function with ``d = +1e-3`` is
+    recovered with its constant (rounding), with ``d = -1e-3`` the constants are 0."""
+    f = np.linspace(1.0, 2000.0, 800)
+    weight = np.column_stack([np.ones(f.size), 1.0 + f / f[-1]])
+    for d, keep in [(1e-3, True), (-1e-3, False)]:
+        true = PoleResidueModel(POLES, np.hstack([RESIDUES, 2 * RESIDUES]), np.array([d, 1e-3]))
+        got = fit_residues_passive_constant(f, true(f), POLES, weight)
+        want = fit_residues(f, true(f), POLES, weight, constant=keep)
+        scale = np.max(np.abs(want.residues))
+        assert np.max(np.abs(got.residues - want.residues)) < 1e-10 * scale
+        np.testing.assert_allclose(got.constant, want.constant, rtol=0, atol=1e-10 * scale)
+        if keep:
+            np.testing.assert_allclose(got.constant, true.constant, rtol=1e-9)
+        else:
+            assert np.all(got.constant == 0.0)
 
 
 def test_unstable_poles_are_flipped():

@@ -26,8 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.interfaces import TrackModel
-from solver.time_domain.rational import DiscreteModel, fit_discrete, foh_taps
-from solver.time_domain.vector_fit import PoleResidueModel, fit_residues, vector_fit_poles
+from solver.time_domain.rational import DiscreteColumnFit, DiscreteModel, fit_discrete, foh_taps
+from solver.time_domain.vector_fit import (
+    PoleResidueModel,
+    fit_residues_passive_constant,
+    vector_fit_poles,
+)
 
 #: fit error bound (default) [-]
 FIT_TOLERANCE = 0.01
@@ -294,9 +298,8 @@ def fit_track(
             break  # more poles only for a fit good against the peak but not frequency-wise
         poles = vector_fit_poles(freq, response, n_poles, weight, ITERATIONS, f_start,
                                  constant=False)  # fmt: skip
-        point = fit_residues(freq, exact, poles, w_point, constant=True)
-        if np.any(point.constant < 0.0):  # a negative direct term is no mass or spring
-            point = fit_residues(freq, exact, poles, w_point, constant=False)
+        # a negative direct term is no mass or spring: then none
+        point = fit_residues_passive_constant(freq, exact, poles, w_point)
         # lag 0 at least the first-order-hold current-step compliance of the continuous
         # model, int g(s) (1 - s / dt) ds over the first step (rational.foh_taps)
         floor = foh_taps(point, dt, 1)[0]
@@ -337,19 +340,22 @@ def local_error(diff: np.ndarray, point: np.ndarray, floor: float = 0.0) -> floa
 
 
 def _discrete_columns(freq, exact, poles, dt, weight, zero_imag=None, zero_weight=None,
-                      floor=None):  # fmt: skip
+                      floor=None, columns=None):  # fmt: skip
     """:func:`fit_discrete` of each column of ``exact`` with its own weight column, the
     direct term (the kernel's lag 0, the current-step compliance) at least ``floor``
     (n_col,) [m/N] (default 0): a hysteretic receptance, not causal, can leave the free
     fit a negative one, which no passive track has. All columns in one call (one basis),
-    then those below their floor again with the direct term fixed there."""
+    then those below their floor again with the direct term fixed there. ``columns``
+    (a :class:`~.rational.DiscreteColumnFit` of these arguments) solves from its
+    triangles instead."""
     low = np.zeros(exact.shape[1]) if floor is None else np.maximum(np.asarray(floor), 0.0)
-    fit = fit_discrete(freq, exact, poles, dt, weight, None, zero_imag, zero_weight)
+    if columns is None:
+        columns = DiscreteColumnFit(freq, exact, poles, dt, weight)
+    fit = columns.fit(zero_imag, zero_weight)
     residues, constant = fit.residues.copy(), fit.constant.copy()
     again = np.flatnonzero(constant < low)
     if again.size:
-        fixed = fit_discrete(freq, exact[:, again], poles, dt, weight[:, again], low[again],
-                             zero_imag, zero_weight)  # fmt: skip
+        fixed = columns.fit(zero_imag, zero_weight, again, low[again])
         residues[:, again], constant[again] = fixed.residues, fixed.constant
     return DiscreteModel(fit.poles, dt, residues, constant)
 
@@ -376,7 +382,8 @@ def _passive_discrete(freq, exact, poles, dt, weight, floor=None):
     dense = passivity_grid(freq, dt)
     zero = np.zeros(0)
     zero_w = np.zeros(0)
-    model = _discrete_columns(freq, exact, poles, dt, weight, floor=floor)
+    columns = DiscreteColumnFit(freq, exact, poles, dt, weight)  # triangularised once
+    model = _discrete_columns(freq, exact, poles, dt, weight, floor=floor, columns=columns)
     big = PASSIVITY_WEIGHT * float(np.max(weight))
     for _ in range(PASSIVITY_ITERATIONS):
         im = np.max(model(dense).imag, axis=1) / peak
@@ -387,7 +394,7 @@ def _passive_discrete(freq, exact, poles, dt, weight, floor=None):
         picks = dense[bad & interior] if np.any(bad & interior) else dense[bad]
         zero = np.union1d(zero, picks[:: max(1, picks.size // 40)])
         zero_w = np.full(zero.size, big)
-        model = _discrete_columns(freq, exact, poles, dt, weight, zero, zero_w, floor)
+        model = _discrete_columns(freq, exact, poles, dt, weight, zero, zero_w, floor, columns)
     return model, zero, zero_w
 
 

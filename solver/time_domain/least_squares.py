@@ -90,3 +90,68 @@ def weighted_lstsq_columns(
             coef[j] = weighted_lstsq(phi, response[:, j : j + 1], w[:, j], zero_rows)[:, 0]
         norms[~ok] = 1.0  # those are unscaled already
     return (coef / norms).T
+
+
+def column_triangles(
+    phi: np.ndarray, response: np.ndarray, w: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles ``[R_A | Q^T b]`` (nr, nb, nb + 1) of each column's weighted,
+    column-normalised system (:func:`column_systems`, no extra rows) and the norms
+    (nr, nb): what :func:`weighted_lstsq_columns` factors, kept so that the same systems
+    can be solved again with rows added or the last coefficient fixed
+    (:func:`solve_triangles`) without triangularising the ``2 nf`` rows again."""
+    from scipy.linalg import lapack
+
+    nb, nr = phi.shape[1], response.shape[1]
+    systems, norms = column_systems(phi, response, w, None)
+    tri = np.empty((nr, nb, nb + 1))
+    for j in range(nr):
+        qr, _, _, info = lapack.dgeqrf(systems[j].T, lwork=64 * (nb + 1), overwrite_a=True)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"dgeqrf failed (info {info})")
+        tri[j] = np.triu(qr[:nb])
+    return tri, norms
+
+
+def solve_triangles(
+    tri: np.ndarray, norms: np.ndarray, n_rows: int, zero_rows: np.ndarray | None = None,
+    fixed: np.ndarray | None = None,
+) -> np.ndarray:  # fmt: skip
+    """:func:`weighted_lstsq_columns` with ``zero_rows`` from the :func:`column_triangles`
+    ``tri``, ``norms`` of its systems (``n_rows`` rows each, ``2 nf``): the triangle of
+    ``[R_A | Q^T b]`` stacked on ``[zero_rows / norms | 0]``, its columns normalised
+    again (to those of the whole system), is that of the whole system (the rows of
+    ``Q^T`` beyond ``nb`` carry only the residual); then back substitution. ``fixed``
+    (nr,) fixes each column's last coefficient (the last basis function's) there:
+    ``x = R_11^-1 (Q^T b - r_12 c)`` from the same triangle, the least-squares solution
+    of the others for the response minus that term. Where a triangle's condition number
+    is above :data:`QR_CONDITION_LIMIT`, the minimum-norm solution by the SVD of the
+    triangle with :func:`weighted_lstsq`'s cut (``eps max(rows, nb)`` of the largest
+    singular value; ``R = U S V^T`` makes ``Q U S V^T`` the SVD of the system). Returns
+    (nb, nr), or (nb - 1, nr) with ``fixed``."""
+    nr, nb = norms.shape
+    t, scale = tri, norms
+    if zero_rows is not None and zero_rows.shape[0]:
+        n_rows += zero_rows.shape[0]
+        z = np.zeros((nr, zero_rows.shape[0], nb + 1))
+        z[:, :, :nb] = zero_rows[None] / norms[:, None, :]
+        stack = np.concatenate([tri, z], axis=1)
+        again = np.sqrt(np.einsum("jmb,jmb->jb", stack[:, :, :nb], stack[:, :, :nb]))
+        again[again == 0.0] = 1.0
+        stack[:, :, :nb] /= again[:, None, :]
+        scale = norms * again
+        t = np.linalg.qr(stack, mode="r")
+    k = nb if fixed is None else nb - 1
+    r_a = np.triu(t[:, :k, :k])
+    rhs = t[:, :k, nb].copy()
+    if fixed is not None:
+        rhs -= t[:, :k, nb - 1] * (np.asarray(fixed, dtype=float) * scale[:, nb - 1])[:, None]
+    sv = np.linalg.svd(r_a, compute_uv=False)
+    ok = sv[:, -1] * QR_CONDITION_LIMIT > sv[:, 0]
+    coef = np.empty((nr, k))
+    if np.any(ok):
+        coef[ok] = np.linalg.solve(r_a[ok], rhs[ok][:, :, None])[:, :, 0]
+    cut = np.finfo(float).eps * max(n_rows, k)
+    for j in np.flatnonzero(~ok):  # the SVD path (rcond semantics)
+        coef[j] = np.linalg.lstsq(r_a[j], rhs[j], rcond=cut)[0]
+    return (coef / scale[:, :k]).T

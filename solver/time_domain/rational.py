@@ -193,3 +193,55 @@ def fit_discrete(
     c0 = coef[n].astype(float) if constant is None else np.asarray(constant, dtype=float)
     return DiscreteModel(_all_poles(real, cplx), dt, _complex_residues(coef[:n], real.size),
                          np.array(c0, dtype=float).reshape(-1))  # fmt: skip
+
+
+class DiscreteColumnFit:
+    """:func:`fit_discrete` of each column of ``response`` (nf, n_resp) [m/N] with its own
+    weight column (``weight`` (nf, n_resp)) and a fitted direct term, for fits repeated
+    with rows ``Im H_d = 0`` added (the passivity re-weighting of
+    :func:`~solver.time_domain.causal_fit.fit_track`) or some direct terms fixed: the
+    weighted systems are triangularised once (:func:`least_squares.column_triangles`)
+    and each fit solves from the triangles (:func:`least_squares.solve_triangles`),
+    the same least-squares solutions as :func:`fit_discrete` with those arguments."""
+
+    def __init__(self, frequency: np.ndarray, response: np.ndarray, poles: np.ndarray,
+                 dt: float, weight: np.ndarray) -> None:  # fmt: skip
+        from solver.time_domain.vector_fit import _split
+
+        self.dt = dt
+        self.real, self.cplx = _split(poles)
+        self.phi = self.basis(frequency)
+        response = np.asarray(response, dtype=complex).reshape(self.phi.shape[0], -1)
+        weight = np.asarray(weight, dtype=float)
+        self.tri, self.norms = least_squares.column_triangles(self.phi, response, weight)
+
+    def basis(self, frequency: np.ndarray) -> np.ndarray:
+        """``1 / (z - E)`` partial fractions and the constant at ``frequency`` [Hz]."""
+        from solver.time_domain.vector_fit import _basis
+
+        z = np.exp(2j * np.pi * np.asarray(frequency, dtype=float) * self.dt)
+        phi = _basis(z, np.exp(self.real * self.dt), np.exp(self.cplx * self.dt))
+        return np.concatenate([phi, np.ones((z.size, 1))], axis=1)
+
+    def fit(self, zero_imag: np.ndarray | None = None, zero_weight: np.ndarray | None = None,
+            columns: np.ndarray | None = None,
+            constant: np.ndarray | None = None) -> DiscreteModel:  # fmt: skip
+        """The :class:`DiscreteModel` of ``columns`` (default all) with rows ``Im H_d = 0``
+        at ``zero_imag`` [Hz] weighted ``zero_weight``, the direct terms fitted or fixed
+        at ``constant`` (one per column) [m/N]."""
+        from solver.time_domain.vector_fit import _all_poles, _complex_residues
+
+        cols = np.arange(self.norms.shape[0]) if columns is None else np.asarray(columns)
+        zero_rows = None
+        if zero_imag is not None and np.size(zero_imag):
+            wz = np.broadcast_to(np.asarray(zero_weight, dtype=float), np.shape(zero_imag))
+            zero_rows = wz[:, None] * self.basis(zero_imag).imag
+        rows = 2 * self.phi.shape[0]
+        coef = least_squares.solve_triangles(
+            self.tri[cols], self.norms[cols], rows, zero_rows, constant
+        )
+        n = self.real.size + 2 * self.cplx.size
+        c0 = coef[n] if constant is None else np.asarray(constant, dtype=float)
+        return DiscreteModel(_all_poles(self.real, self.cplx), self.dt,
+                             _complex_residues(coef[:n], self.real.size),
+                             np.array(c0, dtype=float).reshape(-1))  # fmt: skip

@@ -248,6 +248,31 @@ def fit_residues(
     return PoleResidueModel(_all_poles(real, cplx), _complex_residues(coef[:n], real.size), d)
 
 
+def fit_residues_passive_constant(
+    frequency: np.ndarray, response: np.ndarray, poles: np.ndarray, weight: np.ndarray
+) -> PoleResidueModel:
+    """:func:`fit_residues` with a constant per column and its own weight column
+    (``weight`` (nf, m)), or, if any constant comes out negative (no mass or spring has
+    one), every column's without a constant (``constant=False``): both from one
+    triangularisation of the weighted systems (the constant is the basis's last
+    function, fixed at 0 the second time: :func:`least_squares.solve_triangles`)."""
+    s = 2j * np.pi * np.asarray(frequency, dtype=float)
+    real, cplx = _split(poles)
+    phi = _basis(s, real, cplx)
+    phi = np.concatenate([phi, np.ones((s.size, 1))], axis=1)
+    response = np.asarray(response, dtype=complex)
+    weight = np.asarray(weight, dtype=float)
+    tri, norms = least_squares.column_triangles(phi, response, weight)
+    coef = least_squares.solve_triangles(tri, norms, 2 * s.size)
+    n = phi.shape[1] - 1
+    d = coef[n]
+    if np.any(d < 0.0):
+        zero = np.zeros(response.shape[1])
+        coef = least_squares.solve_triangles(tri, norms, 2 * s.size, None, zero)
+        d = zero
+    return PoleResidueModel(_all_poles(real, cplx), _complex_residues(coef[:n], real.size), d)
+
+
 def vector_fit(
     frequency: np.ndarray, response: np.ndarray, n_poles: int, weight: np.ndarray | None = None,
     iterations: int = 12, f_start: tuple[float, float] | None = None, constant: bool = True,
