@@ -57,7 +57,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from solver.time_domain.rational import discrete_powers
 from solver.time_domain.vector_fit import _all_poles, _complex_residues, _split
 
 #: target margin of the largest eigenvalue of ``P`` (1), over the point receptance's peak
@@ -152,14 +151,33 @@ def largest_eigenvalue(taps: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndar
     return freq, _violation(kernel_transform(taps, freq, dt, n_fft), freq, dt)
 
 
-def _violation(h: np.ndarray, freq: np.ndarray, dt: float) -> np.ndarray:
+def _violation(h: np.ndarray, freq: np.ndarray, dt: float,
+               margin: float | None = None) -> np.ndarray:  # fmt: skip
     """``sin(theta) lambda_max(P)`` [m/N] (nf, P) of the transforms ``h`` (nf, nw, nw, P)
-    at ``freq`` [Hz] (:func:`largest_eigenvalue`); the eigenvalues alone (no vectors)."""
+    at ``freq`` [Hz] (:func:`largest_eigenvalue`); the eigenvalues alone (no vectors).
+
+    With ``margin`` [m/N], only where Gershgorin's bound ``lambda_max <= max_i (P_ii +
+    sum_(j != i) |P_ij|)`` is above ``-margin`` (and at their neighbours and where
+    ``sin theta`` vanishes) are the eigenvalues computed; elsewhere the value is
+    ``sin(theta)`` times the bound, at most ``-margin sin(theta)``: what
+    :func:`enforce` reads of it (the largest value, which is at least 0, and the
+    violations above ``-margin sin(theta)`` with their neighbours) is unchanged."""
     sin = np.sin(2.0 * np.pi * freq * dt)
     lam = np.empty((freq.size, h.shape[-1]))
+    diag = np.arange(h.shape[1])
     for p in range(h.shape[-1]):
         hp = h[..., p]
-        lam[:, p] = np.linalg.eigvalsh((hp - np.conj(np.swapaxes(hp, -1, -2))) / 2j)[:, -1]
+        herm = (hp - np.conj(np.swapaxes(hp, -1, -2))) / 2j
+        if margin is None:
+            lam[:, p] = np.linalg.eigvalsh(herm)[:, -1]
+            continue
+        d = herm[:, diag, diag].real
+        bound = np.max(d + np.sum(np.abs(herm), axis=2) - np.abs(d), axis=1)
+        need = (bound > -margin) | (sin <= 1e-12)
+        need[1:] |= need[:-1].copy()
+        need[:-1] |= need[1:].copy()
+        lam[:, p] = bound
+        lam[need, p] = np.linalg.eigvalsh(herm[need])[:, -1]
     return sin[:, None] * lam
 
 
@@ -193,7 +211,21 @@ def correction_taps(coef: np.ndarray, poles: np.ndarray, dt: float, n_taps: int)
     ``coef`` (n, n_col): ``h[0] = 0``, ``h[m] = sum_k c_k E_k^(m-1)``."""
     real, cplx = _split(poles)
     residues = _complex_residues(coef, real.size)
-    return (discrete_powers(_all_poles(real, cplx), dt, n_taps) @ residues).real
+    return (_block_powers(_all_poles(real, cplx), dt, n_taps) @ residues).real
+
+
+def _block_powers(poles: np.ndarray, dt: float, n_taps: int) -> np.ndarray:
+    """:func:`~.rational.discrete_powers` (``E_k^(m-1)``, row 0 zero), (n_taps, n), as
+    products ``E^(q B) E^r`` of two tables of ``~sqrt(n_taps)`` rows: one complex
+    exponential per table entry instead of per tap (equal to a few roundings)."""
+    z = np.asarray(poles, dtype=complex) * dt
+    block = max(1, int(np.ceil(np.sqrt(max(n_taps - 1, 1)))))
+    n_block = -(-(n_taps - 1) // block)
+    small = np.exp(np.arange(block, dtype=float)[:, None] * z[None, :])
+    big = np.exp(block * np.arange(n_block, dtype=float)[:, None] * z[None, :])
+    out = np.zeros((n_taps, z.size), dtype=complex)
+    out[1:] = (big[:, None, :] * small[None, :, :]).reshape(-1, z.size)[: n_taps - 1]
+    return out
 
 
 def correction_poles(poles: np.ndarray, f_top: float, f_nyquist: float) -> np.ndarray:
@@ -278,7 +310,7 @@ def enforce(
     margin, tol = MARGIN * peak, TOLERANCE * peak
     dense, n_fft = dense_frequencies(n_taps, dt)
     h_dense = kernel_transform(taps, dense, dt, n_fft)  # (nf, nw, nw, P)
-    lam_all = _violation(h_dense, dense, dt)
+    lam_all = _violation(h_dense, dense, dt, margin)
     sin = np.sin(2.0 * np.pi * dense * dt)
     sin[(np.abs(sin) < 1e-12) | (dense < f_low)] = 0.0
     above = dense >= f_low
@@ -292,22 +324,23 @@ def enforce(
     # of the current kernels h_dense holds)
     points: list[np.ndarray] = [np.zeros(0, dtype=int) for _ in range(n_pos)]
     rounds, feasible = 0, True
-    phi_dense, factors = None, []
+    phi_dense = None
+    factors: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     while float(lam.max()) > tol and rounds < iterations and feasible:
         if phi_dense is None:
-            # the cost: the change on the fit grid and on the dense grid (between the
-            # fit's points and above the band, where a correction must not grow unseen),
-            # weighted as the fit is (interpolated onto the dense grid)
             phi_dense = truncated_basis(dense, poles, dt, n_taps)
-            factors = [_cost_factor(np.concatenate([phi_fit, phi_dense]),
-                                    np.concatenate([fit_weight[:, p], np.interp(
-                                        dense, fit_frequency, fit_weight[:, p])]))
-                       for p in range(n_pos)]  # fmt: skip
         rounds += 1
         for p in range(n_pos):
             new = _pick(lam[:, p], -margin * sin)
             if new.size == 0 and points[p].size == 0:
                 continue
+            if p not in factors:
+                # the cost: the change on the fit grid and on the dense grid (between the
+                # fit's points and above the band, where a correction must not grow
+                # unseen), weighted as the fit is (interpolated onto the dense grid)
+                w_dense = np.interp(dense, fit_frequency, fit_weight[:, p])
+                factors[p] = _cost_factor(np.concatenate([phi_fit, phi_dense]),
+                                          np.concatenate([fit_weight[:, p], w_dense]))  # fmt: skip
             points[p] = np.union1d(points[p], new)
             at = points[p]
             coef = _round(h_dense[at, :, :, p], phi_dense[at], dense[at], lead_index, count,
@@ -319,7 +352,7 @@ def enforce(
             delta = correction_taps(coef.T, poles, dt, n_taps)  # (L, n_lead)
             taps[:, :, p, :] += delta.T[lead_index]
         h_dense = kernel_transform(taps, dense, dt, n_fft)
-        lam_all = _violation(h_dense, dense, dt)
+        lam_all = _violation(h_dense, dense, dt, margin)
         lam = lam_all * above[:, None]
     change = np.abs(np.einsum("fn,pln->fpl", phi_fit[in_band], total))
     report = PassivityReport(
