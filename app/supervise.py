@@ -77,11 +77,12 @@ def requeue_jobs_of(pids: list[int], settings: Settings) -> list[str]:
                 .returning(Job.id)
             )
         )  # fmt: skip
+    if not ids:  # the usual stop: no queue (Celery's import, ~0.3 s of CPU) is loaded
+        return []
     queue = load_queue(settings)
     for job_id in ids:
         queue.send(job_id)
-    if ids:
-        log.warning("requeued %d job(s) of the stopped worker: %s", len(ids), ", ".join(ids))
+    log.warning("requeued %d job(s) of the stopped worker: %s", len(ids), ", ".join(ids))
     return ids
 
 

@@ -56,6 +56,11 @@ def make_celery(settings: Settings | None = None) -> Celery:
         task_acks_late=True,
         task_reject_on_worker_lost=True,
         worker_prefetch_multiplier=1,
+        # a pool child that died (killed, out of memory) has its job rejected and sent
+        # again after this wait for a result it may have sent before it died (Celery's
+        # default 10 s: the whole delay of a killed job's second attempt). Results go to
+        # the database, not through the pool, and the pipe delivers within milliseconds.
+        worker_lost_wait=1.0,
         task_time_limit=settings.job_time_limit_s,
         task_soft_time_limit=max(settings.job_time_limit_s - 10, 5),
         task_ignore_result=True,

@@ -65,20 +65,24 @@ class CeleryQueue:
             return None
 
     def consume(self) -> None:
+        """A Celery worker on the ``railvib`` queue in this process, until it is stopped
+        (SIGTERM: warm shutdown). Started as ``celery worker`` starts it (``app.Worker``)
+        without Celery's command line, whose import (click, its REPL, the amqp
+        commands) cost ~0.27 s of CPU at every worker start."""
         from worker.celery_app import celery_app  # the app the tasks are registered on
 
-        celery_app.worker_main(worker_argv(self.settings))
+        celery_app.Worker(**worker_options(self.settings)).start()
 
 
-def worker_argv(settings: Settings) -> list[str]:
-    return [
-        "worker",
-        "--loglevel=INFO",
-        f"--concurrency={settings.worker_concurrency}",
-        "--pool=prefork",
-        "--without-mingle",
-        "--without-gossip",
-        "--without-heartbeat",
-        "-Q",
-        QUEUE,
-    ]
+def worker_options(settings: Settings) -> dict:
+    """What ``celery worker --loglevel=INFO --concurrency=N --pool=prefork
+    --without-mingle --without-gossip --without-heartbeat -Q railvib`` passes on."""
+    return {
+        "loglevel": "INFO",
+        "concurrency": settings.worker_concurrency,
+        "pool_cls": "prefork",
+        "without_mingle": True,
+        "without_gossip": True,
+        "without_heartbeat": True,
+        "queues": [QUEUE],
+    }
