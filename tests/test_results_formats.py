@@ -89,7 +89,12 @@ def job():
             solver_seconds=1.25, warnings=["a test warning"],
         )  # fmt: skip
         job_id = row.id
-    with TestClient(create_app(get_settings(), sweep=False)) as client:
+    # figures drawn in the API's threads (plot_workers 0): each request draws the figure
+    # it asks for; the pool of processes and its drawing of a job's other series are
+    # tests/test_figure_pool.py's (two spawned processes importing matplotlib, and ~12
+    # figures no test here reads, ~5 s of CPU)
+    settings = get_settings().model_copy(update={"plot_workers": 0})
+    with TestClient(create_app(settings, sweep=False)) as client:
         yield client, job_id, parts
 
 
