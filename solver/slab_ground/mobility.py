@@ -191,9 +191,12 @@ def panel_overlaps(modes: PlateModes, quadrature: RadialQuadrature, angular_fact
             p = xt[:, modes.n[idx]] * yt[:, modes.m[idx]]  # (G, nc, nq)
             out = np.empty((nodes.size, packs[c].size))
             for g in range(nodes.size):
-                # lower triangle of weight p p^T (Fortran order): its transpose's upper
-                low = dsyrk(weight, p[g], lower=1)
-                np.take(low.T.reshape(-1), packs[c], out=out[g])
+                # lower triangle of weight p p^T (Fortran order): its transpose's upper.
+                # p[g].T is Fortran-contiguous (no copy for BLAS) and trans=1 is the
+                # same product; take's mode "wrap" (the indices are in range) writes to
+                # `out` directly, where "raise" would buffer it
+                low = dsyrk(weight, p[g].T, lower=1, trans=1)
+                np.take(low.T.reshape(-1), packs[c], out=out[g], mode="wrap")
             packed.append(out)
         yield nodes, packed
 
@@ -247,7 +250,9 @@ def _weighted(weights: np.ndarray, a: np.ndarray) -> np.ndarray:
     imaginary parts."""
     nf = weights.shape[0]
     both = np.concatenate([weights.real, weights.imag], axis=0) @ a  # (2 nf, npacked)
-    return both[:nf] + 1j * both[nf:]
+    out = np.empty((nf, a.shape[1]), dtype=complex)  # the same values as re + 1j im
+    out.real, out.imag = both[:nf], both[nf:]
+    return out
 
 
 def mobility_matrices(
@@ -347,6 +352,7 @@ def receiver_transforms(
         for p, (x, y) in enumerate(points):
             e = np.exp(-1j * (kx * x + ky * y)) * (2.0 * np.pi / nt)
             # (G, nx, ny): the real and imaginary parts as two real products
-            sep = (xt * e.real[:, None, :]) @ yt + 1j * ((xt * e.imag[:, None, :]) @ yt)
+            sep = np.empty((k.shape[0], xt.shape[1], yt.shape[2]), dtype=complex)
+            sep.real, sep.imag = (xt * e.real[:, None, :]) @ yt, (xt * e.imag[:, None, :]) @ yt
             out[p, nodes] = phase * sep[:, modes.n, modes.m]
     return out
