@@ -228,3 +228,75 @@ def test_check_bands_skip_bands_a_coarse_grid_has_no_line_in():
     f, _, members = check_bands(grid)
     assert f.size and np.all(np.isin(f, grid))
     assert all(m.size for m in members)
+
+
+@pytest.mark.parametrize("panel_sum", [False, True])
+def test_the_coarse_level_takes_its_overlaps_and_receiver_transforms_from_the_finer(
+    monkeypatch, panel_sum
+):
+    """The check's levels are nested (every mode of the coarse level is a mode of the
+    refined one, and its radial panels are the refined level's first ones): the refined
+    level's pass over the panels gives the coarse level's angular overlaps, and its
+    receivers' transforms the coarse ones, as sub-blocks. Each entry is the same angular
+    sum of the same transforms, so they must equal the coarse level's own computation
+    (bitwise with OpenBLAS; 1e-14 allows another BLAS's blocking), whether the refined
+    level keeps its overlaps or sums its mobilities panel by panel."""
+    from solver.slab_ground import slab as slab_module
+    from solver.slab_ground.slab import SlabGround
+
+    if panel_sum:  # the refined level's mobilities summed panel by panel (the stiff tram)
+        monkeypatch.setattr(slab_module, "OVERLAP_BYTES_KEPT", 0.0)
+    d = Discretisation()
+    coarse = SlabGround(SMALL, Ground(SOFT), 60.0, d)
+    fine = SlabGround(SMALL, Ground(SOFT), 60.0, convergence.refined(d))
+    assert coarse.modes.count < fine.modes.count and coarse.nested_in(fine) is not None
+    off = np.array([[8.0, 3.0], [-2.0, 6.5]])
+    fine.lend_overlaps(coarse)
+    fine.mobilities(np.array([10.0, 40.0]))
+    fine._receiver_transforms(off)
+    fine.lend_receivers(coarse)
+    assert coarse._overlaps is not None and coarse._receiver_cache is not None
+    own = SlabGround(SMALL, Ground(SOFT), 60.0, d)
+    for lent, mine in zip(coarse.overlaps, own.overlaps, strict=True):
+        assert lent.shape == mine.shape
+        assert np.max(np.abs(lent - mine)) <= 1e-14 * np.max(np.abs(mine))
+    quad, b = coarse._receiver_transforms(off)
+    quad_own, b_own = own._receiver_transforms(off)
+    assert np.array_equal(quad.k, quad_own.k) and b.shape == b_own.shape
+    assert np.max(np.abs(b - b_own)) <= 1e-14 * np.max(np.abs(b_own))
+    # a level that is not nested (a wider panel) lends nothing
+    wide = SlabGround(SMALL, Ground(SOFT), 60.0, dataclasses.replace(d, panel_factor=0.7))
+    assert wide.nested_in(fine) is None
+    fine.lend_overlaps(wide)
+    fine.mobilities(np.array([10.0]))
+    assert wide._overlaps is None
+
+
+def test_the_check_builds_the_overlaps_once_per_nested_pair(monkeypatch):
+    """converge solves the refined level first and the coarse level takes its overlaps
+    from that pass: one overlap computation per check level (the base level's own is
+    not made), and the same check outputs as the base level's own overlaps give (to
+    1e-12: they are the same values)."""
+    from solver.slab_ground import slab as slab_module
+
+    calls = []
+    real = slab_module.overlap_matrices
+
+    def counted(modes, *args):
+        calls.append(modes.count)
+        return real(modes, *args)
+
+    scenario = _scenario(SOFT, [Receiver("on", 2.0, 1.0, "displacement")])
+    points = np.array([[2.0, 1.0, 0.0]])
+    alone = build_slab_on_ground(scenario, check_convergence=False)  # the base level
+    monkeypatch.setattr(slab_module, "overlap_matrices", counted)
+    monkeypatch.setattr(convergence, "MAX_REFINEMENTS", 0)  # the base level is kept
+    model = build_slab_on_ground(scenario)
+    assert model.modes.count == alone.modes.count
+    assert len(calls) == 1 and calls[0] > alone.modes.count  # the refined level's only
+    text = model.convergence["slab.convergence_check_frequencies_Hz"]
+    f = np.array([float(x) for x in text.split(", ")])
+    mine = convergence.outputs(model, f, 0.5, points, exact=True)
+    own = convergence.outputs(alone, f, 0.5, points, exact=True)
+    for name, value in own.items():
+        assert np.allclose(mine[name], value, rtol=1e-12, atol=0.0), name

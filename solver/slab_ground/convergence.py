@@ -207,7 +207,7 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
     points = np.asarray(points, dtype=float)
     points = np.atleast_2d(points) if points.size else np.zeros((0, 2))
     model = make_model(d, None)
-    values = outputs(model, f, x0, points, exact=True)
+    values = None  # the adopted level's outputs, after its check level's (below)
     r2 = MODE_STEP**ORDER
     refinements = 0
     record: dict[str, Any] = {}
@@ -223,7 +223,15 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
                 )
             break
         check = make_model(d_next, probe)
+        # the finer level first: its pass over the radial panels also gives the nested
+        # coarse level's overlaps, and its receivers' transforms the coarse ones (the
+        # same sums: SlabGround.lend_overlaps, lend_receivers)
+        probe.lend_overlaps(model.base)
         values_next = outputs(check, f, x0, points, exact=True)
+        probe.lend_overlaps(None)
+        probe.lend_receivers(model.base)
+        if values is None:
+            values = outputs(model, f, x0, points, exact=True)
         record = _record(model, check, _by_band(values, values_next, members), r2)
         if record["estimate"] <= THRESHOLD_DB or refinements >= MAX_REFINEMENTS:
             break
@@ -233,6 +241,8 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
         _adopted(record, model, r2)
         if record["estimate"] <= THRESHOLD_DB:
             break
+    if values is None:  # not checked: the adopted level's exact outputs as when checked
+        outputs(model, f, x0, points, exact=True)
     summary, found = _summary(record, refinements, f, band_idx, members, names, model, points)
     model.convergence = summary
     model.warnings = list(getattr(model, "warnings", [])) + warnings + found

@@ -29,6 +29,8 @@ for periodic integrands; product integration).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from solver.errors import ModelInputError
@@ -72,6 +74,20 @@ class RadialQuadrature:
         self.reference_nodes = t
         self.k = (self.edges[:-1, None] + 0.5 * self.width * (t[None, :] + 1.0)).ravel()
         self._sub_tau, self._sub_w = np.polynomial.legendre.leggauss(SUBGRID_POINTS)
+        self._whole_lagrange: np.ndarray | None = None  # (npanels, SUB, order), on first use
+
+    def _panel_lagrange(self) -> np.ndarray:
+        """The Lagrange basis at the sub-grid of each whole panel (an interval that is the
+        panel itself, frequency-independent): (npanels, SUBGRID_POINTS, PANEL_ORDER),
+        row by row the values :meth:`weights` computes for such an interval."""
+        if self._whole_lagrange is None:
+            lo, hi = self.edges[:-1], self.edges[1:]
+            half = 0.5 * (hi - lo)
+            k = lo[:, None] + half[:, None] * (self._sub_tau[None, :] + 1.0)
+            t = (k - lo[:, None]) / (0.5 * self.width) - 1.0
+            lag = _lagrange_matrix(self.reference_nodes, t.ravel())
+            self._whole_lagrange = lag.reshape(t.shape + (-1,))
+        return self._whole_lagrange
 
     @property
     def k_max(self) -> float:
@@ -134,8 +150,16 @@ class RadialQuadrature:
             panel = iv[:, 0].astype(int)
             half = 0.5 * (iv[:, 2] - iv[:, 1])
             k = iv[:, 1:2] + half[:, None] * (tau[None, :] + 1.0)  # (nint, SUB)
-            t = (k - self.edges[panel][:, None]) / half_panel - 1.0  # panel coordinate
-            lag = _lagrange_matrix(self.reference_nodes, t.ravel()).reshape(t.shape + (-1,))
+            # the panels' own sub-grids (above the poles) have the same basis values at
+            # every frequency: kept (_panel_lagrange); the pieces near the poles are new
+            whole = (iv[:, 1] == self.edges[panel]) & (iv[:, 2] == self.edges[panel + 1])
+            lag = np.empty(k.shape + (PANEL_ORDER,))
+            lag[whole] = self._panel_lagrange()[panel[whole]]
+            if not np.all(whole):
+                t = (k[~whole] - self.edges[panel[~whole]][:, None]) / half_panel - 1.0
+                lag[~whole] = _lagrange_matrix(self.reference_nodes, t.ravel()).reshape(
+                    t.shape + (-1,)
+                )
             n_k = kernel.flexibility(float(f), k, depth=float(depth))
             integrand = n_k * k * (half[:, None] * w[None, :])
             contrib = np.einsum("is,isg->ig", integrand, lag)
@@ -160,10 +184,17 @@ def _panel_batches(quadrature: RadialQuadrature):
         yield np.arange(p * order, (p + 1) * order), float(quadrature.edges[p + 1])
 
 
-def panel_overlaps(modes: PlateModes, quadrature: RadialQuadrature, angular_factor: float = 1.0):
+def panel_overlaps(
+    modes: PlateModes,
+    quadrature: RadialQuadrature,
+    angular_factor: float = 1.0,
+    into: Callable[[np.ndarray], list[np.ndarray]] | None = None,
+):
     """Yield ``(nodes, packed)`` per radial panel: the panel's node indices and, per parity
     class, the angular overlaps ``A_ij(k_l)`` [m^4] of its nodes, (G, nc (nc + 1) / 2) in
-    the order of ``np.triu_indices(nc)`` (``None`` for an empty class).
+    the order of ``np.triu_indices(nc)`` (``None`` for an empty class). ``into(nodes)``,
+    if given, returns per class the (G, nc (nc + 1) / 2) array each panel's overlaps are
+    written to (the caller's storage: no copy), else each panel's are new arrays.
 
     ``A_ij(k) = int_0^2pi Phi^_i Phi^_j dtheta`` on the panel's own angular grid: the
     midpoint rule on a quarter circle (= the trapezoidal rule on the full circle, the
@@ -184,12 +215,13 @@ def panel_overlaps(modes: PlateModes, quadrature: RadialQuadrature, angular_fact
         xt = np.swapaxes(mode_transform_1d(n_all, modes.length, k * np.cos(theta)), 0, 1)
         yt = np.swapaxes(mode_transform_1d(m_all, modes.width, k * np.sin(theta)), 0, 1)
         packed: list[np.ndarray | None] = []
+        targets = into(nodes) if into is not None else None
         for c, idx in enumerate(modes.classes):
             if idx.size == 0:
                 packed.append(None)
                 continue
             p = xt[:, modes.n[idx]] * yt[:, modes.m[idx]]  # (G, nc, nq)
-            out = np.empty((nodes.size, packs[c].size))
+            out = np.empty((nodes.size, packs[c].size)) if targets is None else targets[c]
             for g in range(nodes.size):
                 # lower triangle of weight p p^T (Fortran order): its transpose's upper.
                 # p[g].T is Fortran-contiguous (no copy for BLAS) and trans=1 is the
@@ -223,20 +255,62 @@ _PACKED_INDEX: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def overlap_matrices(
-    modes: PlateModes, quadrature: RadialQuadrature, angular_factor: float = 1.0
+    modes: PlateModes,
+    quadrature: RadialQuadrature,
+    angular_factor: float = 1.0,
+    on_panel: Callable[[np.ndarray, list], None] | None = None,
 ) -> list[np.ndarray]:
     """Angular overlaps ``A_ij(k_l)`` [m^4] per parity class, packed upper triangles.
 
     Returns a list over the classes of (nnodes, nc (nc + 1) / 2) arrays in the order of
     ``np.triu_indices(nc)`` (:func:`panel_overlaps`). The nodes of a panel share the
-    panel's angular grid.
+    panel's angular grid. ``on_panel(nodes, packed)`` sees each panel's overlaps
+    (:func:`panel_overlaps`' pairs), e.g. to take a nested level's from them
+    (:func:`nested_maps`).
     """
     out = [np.empty((quadrature.k.size, c.size * (c.size + 1) // 2)) for c in modes.classes]
-    for nodes, packed in panel_overlaps(modes, quadrature, angular_factor):
-        for c, a in enumerate(packed):
-            if a is not None:
-                out[c][nodes[0] : nodes[-1] + 1] = a  # a panel's nodes are contiguous
+
+    def into(nodes: np.ndarray) -> list[np.ndarray]:
+        return [o[nodes[0] : nodes[-1] + 1] for o in out]  # a panel's nodes are contiguous
+
+    for nodes, packed in panel_overlaps(modes, quadrature, angular_factor, into):
+        if on_panel is not None:
+            on_panel(nodes, packed)
     return out
+
+
+def nested_maps(coarse: PlateModes, fine: PlateModes) -> list[np.ndarray] | None:
+    """Where a coarse level's packed overlaps lie among a finer level's: per parity class,
+    the indices (ncc (ncc + 1) / 2,) into the fine class's packed triangle of the coarse
+    pairs (i <= j), or ``None`` unless every coarse mode is a mode of the fine level (the
+    same slab; truncations by wavenumber are nested). With the same radial nodes and
+    angular grids, ``A_coarse(k_l) = A_fine(k_l)[maps]``: each entry is the same angular
+    sum of the same two transforms (bitwise with OpenBLAS's dsyrk, whose entries do not
+    depend on the other rows)."""
+    if (coarse.length, coarse.width) != (fine.length, fine.width):
+        return None
+    maps = []
+    for cc, cf in zip(coarse.classes, fine.classes, strict=True):
+        pos = mode_positions(coarse.n[cc], coarse.m[cc], fine.n[cf], fine.m[cf])
+        if pos is None:
+            return None
+        iu, ju = np.triu_indices(cc.size)
+        maps.append(packed_index(cf.size)[1][pos[iu] * cf.size + pos[ju]])
+    return maps
+
+
+def mode_positions(
+    n: np.ndarray, m: np.ndarray, n_fine: np.ndarray, m_fine: np.ndarray
+) -> np.ndarray | None:
+    """Positions of the modes (n, m) among (n_fine, m_fine) (both in the truncation's
+    order, ascending in (n, m) within a class), or ``None`` if one is missing."""
+    width = int(max(np.max(m, initial=0), np.max(m_fine, initial=0))) + 1
+    key, key_fine = n * width + m, n_fine * width + m_fine
+    order = np.argsort(key_fine, kind="stable")
+    at = np.minimum(np.searchsorted(key_fine[order], key), max(key_fine.size - 1, 0))
+    if key_fine.size == 0 or np.any(key_fine[order][at] != key):
+        return None
+    return order[at]
 
 
 def _unpack(packed: np.ndarray, nc: int) -> np.ndarray:
@@ -282,6 +356,7 @@ def mobility_by_panel(
     quadrature: RadialQuadrature,
     weights: np.ndarray,
     angular_factor: float = 1.0,
+    on_panel: Callable[[np.ndarray, list], None] | None = None,
 ) -> list[np.ndarray]:
     """:func:`mobility_matrices` without keeping the overlaps: ``Gamma(f)`` (nf, nc, nc)
     [m^5/N] per class summed over groups of about ``PANEL_GROUP_NODES`` radial nodes as
@@ -290,7 +365,7 @@ def mobility_by_panel(
     same sum, so the same values to round-off). The real and imaginary parts of the
     weights are one real matrix (as :func:`_weighted`), and each group's product is
     added to the running sums by BLAS ``dgemm`` itself (``beta = 1``): no temporary per
-    group."""
+    group. ``on_panel`` as in :func:`overlap_matrices`."""
     from scipy.linalg.blas import dgemm
 
     nf = weights.shape[0]
@@ -311,11 +386,14 @@ def mobility_by_panel(
                     dgemm(1.0, w, buffer[: nodes.size].T, 1.0, total, trans_b=1, overwrite_c=1)
             held.clear()
 
-    for nodes, packed in panel_overlaps(modes, quadrature, angular_factor):
+    def into(nodes: np.ndarray) -> list[np.ndarray]:
+        start = sum(h.size for h in held)  # after the previous panel's flush, if any
+        return [b[start : start + nodes.size] for b in buffers]
+
+    for nodes, _packed in panel_overlaps(modes, quadrature, angular_factor, into):
+        if on_panel is not None:
+            on_panel(nodes, _packed)
         start = sum(h.size for h in held)
-        for buffer, a in zip(buffers, packed, strict=True):
-            if a is not None:
-                buffer[start : start + nodes.size] = a
         held.append(nodes)
         if start + 2 * nodes.size > rows:
             flush()

@@ -45,6 +45,8 @@ from solver.slab_ground.mobility import (
     RadialQuadrature,
     mobility_by_panel,
     mobility_matrices,
+    mode_positions,
+    nested_maps,
     overlap_matrices,
     receiver_transforms,
 )
@@ -128,6 +130,8 @@ class SlabGround:
         self.diagonal = float(np.hypot(slab.length, slab.width))
         self.quadrature = RadialQuadrature(k_max, 2.0 * np.pi / self.diagonal / d.panel_factor)
         self._overlaps: list[np.ndarray] | None = None
+        #: a coarser level whose overlaps this level's next panel pass fills (lend_overlaps)
+        self._borrower: tuple[SlabGround, list[np.ndarray], list[np.ndarray]] | None = None
         self._residual: ModalResidual | None = None
         self._line_cache: dict[bytes, np.ndarray] = {}  # the latest grid only
         self._receiver_cache: tuple | None = None  # the latest off-slab points only
@@ -153,9 +157,90 @@ class SlabGround:
         rail coupling built on this slab, e.g. with other pads, reuses them)."""
         if self._overlaps is None:
             self._overlaps = overlap_matrices(
-                self.modes, self.quadrature, self.discretisation.angular_factor
+                self.modes, self.quadrature, self.discretisation.angular_factor, self._lent()
             )
+            self._lent_done()
         return self._overlaps
+
+    def nested_in(self, fine: SlabGround) -> list[np.ndarray] | None:
+        """Per parity class, where this level's packed overlaps lie among those of a finer
+        level ``fine`` of the same slab and ground (``mobility.nested_maps``), or ``None``
+        unless the levels are nested: every mode of this level a mode of ``fine``, and
+        this level's radial nodes and panels (so their angular grids) ``fine``'s first
+        ones, bitwise (the convergence check's pairs: the same panel width)."""
+        q, qf = self.quadrature, fine.quadrature
+        same = (
+            self.slab == fine.slab
+            and self.kernel.ground == fine.kernel.ground
+            and self.discretisation.angular_factor == fine.discretisation.angular_factor
+            and q.k.size <= qf.k.size
+            and np.array_equal(q.edges, qf.edges[: q.edges.size])
+            and np.array_equal(q.k, qf.k[: q.k.size])
+        )
+        return nested_maps(self.modes, fine.modes) if same else None
+
+    def lend_overlaps(self, coarse: SlabGround | None) -> None:
+        """Let this level's next pass over the radial panels (its kept overlaps or its
+        panel-summed mobilities, :meth:`mobilities`) also give ``coarse``'s overlaps, when
+        ``coarse`` is nested in it (:meth:`nested_in`) and has none yet: the sub-blocks of
+        each panel's overlaps at ``coarse``'s modes, for its nodes (the same values as
+        ``coarse``'s own pass; the convergence check's base level). ``None`` cancels."""
+        self._borrower = None
+        if coarse is None or coarse._overlaps is not None:
+            return
+        maps = coarse.nested_in(self)
+        if maps is not None:
+            nk = coarse.quadrature.k.size
+            store = [np.empty((nk, c.size * (c.size + 1) // 2)) for c in coarse.modes.classes]
+            self._borrower = (coarse, maps, store)
+
+    def _lent(self):
+        """The ``on_panel`` hook of a pass that fills the borrower's overlaps, or ``None``."""
+        if self._borrower is None:
+            return None
+        _, maps, store = self._borrower
+        nk = store[0].shape[0]
+
+        def on_panel(nodes: np.ndarray, packed: list) -> None:
+            if nodes[-1] < nk:  # the coarse nodes are the first ones, whole panels
+                for a, index, out in zip(packed, maps, store, strict=True):
+                    if a is not None:
+                        np.take(a, index, axis=1, out=out[nodes[0] : nodes[-1] + 1], mode="wrap")
+
+        return on_panel
+
+    def _lent_done(self) -> None:
+        """After a pass with :meth:`_lent`'s hook: the borrower's overlaps are complete."""
+        if self._borrower is not None:
+            coarse, _, store = self._borrower
+            coarse._overlaps = store
+            self._borrower = None
+
+    def lend_receivers(self, coarse: SlabGround) -> None:
+        """Give ``coarse`` (nested: :meth:`nested_in`) the transforms of the off-slab points
+        this level last computed (:meth:`_receiver_transforms`), the sub-block at its modes
+        and radial nodes, unless it holds its own: each entry is the same angular sum
+        (``mobility.receiver_transforms``: the panels' angular grids depend on the
+        distance and the panel only)."""
+        if self._receiver_cache is None or coarse._receiver_cache is not None:
+            return
+        if coarse.discretisation.panel_factor != self.discretisation.panel_factor:
+            return
+        if coarse.nested_in(self) is None:
+            return
+        key, quad, b = self._receiver_cache
+        coarse_quad = coarse._receiver_quadrature(np.frombuffer(key).reshape(-1, 2))
+        nk = coarse_quad.k.size
+        if not (
+            nk <= quad.k.size
+            and np.array_equal(coarse_quad.edges, quad.edges[: coarse_quad.edges.size])
+            and np.array_equal(coarse_quad.k, quad.k[:nk])
+        ):
+            return
+        pos = mode_positions(coarse.modes.n, coarse.modes.m, self.modes.n, self.modes.m)
+        if pos is None:
+            return
+        coarse._receiver_cache = (key, coarse_quad, np.take(b[:, :nk], pos, axis=2))
 
     @property
     def residual(self) -> ModalResidual | None:
@@ -216,9 +301,12 @@ class SlabGround:
         for a short grid: :meth:`_panel_sum`)."""
         weights = self.quadrature.weights(self.kernel, frequency)
         if self._panel_sum(frequency.size):
-            return mobility_by_panel(
-                self.modes, self.quadrature, weights, self.discretisation.angular_factor
-            )
+            out = mobility_by_panel(
+                self.modes, self.quadrature, weights, self.discretisation.angular_factor,
+                self._lent(),
+            )  # fmt: skip
+            self._lent_done()
+            return out
         return mobility_matrices(weights, self.overlaps)
 
     def solve_chunks(self, frequency: np.ndarray, rhs: np.ndarray):
@@ -316,13 +404,18 @@ class SlabGround:
         convergence check and the receivers' series ask for the same ones)."""
         key = np.ascontiguousarray(off, dtype=float).tobytes()
         if self._receiver_cache is None or self._receiver_cache[0] != key:
-            radius = 0.5 * self.diagonal + float(np.hypot(off[:, 0], off[:, 1]).max())
-            quad = RadialQuadrature(
-                self.quadrature.k_max, 2.0 * np.pi / radius / self.discretisation.panel_factor
-            )
+            quad = self._receiver_quadrature(off)
             b = receiver_transforms(self.modes, quad, off, self.discretisation.angular_factor)
             self._receiver_cache = (key, quad, b)
         return self._receiver_cache[1], self._receiver_cache[2]
+
+    def _receiver_quadrature(self, off: np.ndarray) -> RadialQuadrature:
+        """Radial panels for off-slab points (npts, 2) [m]: one period ``2 pi / radius``
+        of the transforms' fastest oscillation wide, ``radius`` from the slab's far corner."""
+        radius = 0.5 * self.diagonal + float(np.hypot(off[:, 0], off[:, 1]).max())
+        return RadialQuadrature(
+            self.quadrature.k_max, 2.0 * np.pi / radius / self.discretisation.panel_factor
+        )
 
     def surface_from_modal(
         self, frequency: np.ndarray, q: np.ndarray, s: np.ndarray, points: np.ndarray
