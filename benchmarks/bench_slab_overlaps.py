@@ -13,13 +13,19 @@ difference of:
 3. the panel-summed mobilities at the convergence check's frequencies
    (``mobility.mobility_by_panel``: products added in place by ``dgemm``; the stiff
    tram's check level, 1453 modes, takes this path) against the kept overlaps'
-   ``mobility_matrices`` (the same sum in one product). Peak memory ~1.5 GB.
+   ``mobility_matrices`` (the same sum in one product);
+4. the convergence check's pair (``--lend``): the refined level's panel pass at the
+   check frequencies with and without lending the nested base level its overlaps
+   (``SlabGround.lend_overlaps``: sub-blocks of each panel's), against the base level's
+   own ``overlap_matrices``; the lent overlaps' largest difference from its own.
+   Peak memory ~1.5 GB.
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_slab_overlaps.py
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_slab_overlaps.py [--lend]
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -77,7 +83,31 @@ def _rel(a: list[np.ndarray], b: list[np.ndarray]) -> float:
     return max(float(np.max(np.abs(x - y)) / np.max(np.abs(x))) for x, y in zip(a, b, strict=True))
 
 
+def lend() -> None:
+    """4. of the module docstring."""
+    for name in ("tram_slab_soft_ground", "tram_slab_stiff_ground_stiff_pad"):
+        sc = solver_scenario(load_scenario(SHARED / f"{name}.json"))
+        args = (sc.track.slab_plate, sc.ground, sc.analysis.frequency_max)
+        d = Discretisation()
+        f, _, _ = check_bands(sc.analysis.frequencies)
+        fine = SlabGround(*args, refined(d))
+        _, t_alone = _cpu(fine.mobilities, f)
+        fine = SlabGround(*args, refined(d))
+        base = SlabGround(*args, d)
+        fine.lend_overlaps(base)
+        _, t_lent = _cpu(fine.mobilities, f)
+        own = SlabGround(*args, d)
+        mine, t_own = _cpu(getattr, own, "overlaps")
+        print(f"{name}: base {base.modes.count} modes in the check level's {fine.modes.count}; "
+              f"the check level's pass {t_alone:.2f} s alone, {t_lent:.2f} s lending; the "
+              f"base level's own overlaps {t_own:.2f} s; max difference "
+              f"{_rel(mine, base.overlaps):.1e}")  # fmt: skip
+
+
 def main() -> None:
+    if "--lend" in sys.argv[1:]:
+        lend()
+        return
     for name, level in (("tram_slab_soft_ground", 1), ("tram_slab_stiff_ground_stiff_pad", 0)):
         sc = solver_scenario(load_scenario(SHARED / f"{name}.json"))
         d = Discretisation()
