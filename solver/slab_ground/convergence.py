@@ -202,6 +202,11 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
     check bands' lines; each receiver by its third-octave band level of a unit rail
     force in each check band (what ``receiver.<name>.third_octave`` reads: narrow-band
     dips that move in frequency with the mode count change no band level).
+
+    Of each pair the refined level is solved first: the coarse level is nested in it
+    (its modes and radial panels the refined level's first ones), so it takes its
+    angular overlaps and receiver transforms from the refined level's (the same values:
+    ``SlabGround.lend_overlaps``, ``lend_receivers``) instead of computing them again.
     """
     f, band_idx, members = check_bands(frequency_grid)
     points = np.asarray(points, dtype=float)
