@@ -202,12 +202,17 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
     check bands' lines; each receiver by its third-octave band level of a unit rail
     force in each check band (what ``receiver.<name>.third_octave`` reads: narrow-band
     dips that move in frequency with the mode count change no band level).
+
+    Of each pair the refined level is solved first: the coarse level is nested in it
+    (its modes and radial panels the refined level's first ones), so it takes its
+    angular overlaps and receiver transforms from the refined level's (the same values:
+    ``SlabGround.lend_overlaps``, ``lend_receivers``) instead of computing them again.
     """
     f, band_idx, members = check_bands(frequency_grid)
     points = np.asarray(points, dtype=float)
     points = np.atleast_2d(points) if points.size else np.zeros((0, 2))
     model = make_model(d, None)
-    values = outputs(model, f, x0, points, exact=True)
+    values = None  # the adopted level's outputs, after its check level's (below)
     r2 = MODE_STEP**ORDER
     refinements = 0
     record: dict[str, Any] = {}
@@ -223,7 +228,15 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
                 )
             break
         check = make_model(d_next, probe)
+        # the finer level first: its pass over the radial panels also gives the nested
+        # coarse level's overlaps, and its receivers' transforms the coarse ones (the
+        # same sums: SlabGround.lend_overlaps, lend_receivers)
+        probe.lend_overlaps(model.base)
         values_next = outputs(check, f, x0, points, exact=True)
+        probe.lend_overlaps(None)
+        probe.lend_receivers(model.base)
+        if values is None:
+            values = outputs(model, f, x0, points, exact=True)
         record = _record(model, check, _by_band(values, values_next, members), r2)
         if record["estimate"] <= THRESHOLD_DB or refinements >= MAX_REFINEMENTS:
             break
@@ -233,6 +246,8 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
         _adopted(record, model, r2)
         if record["estimate"] <= THRESHOLD_DB:
             break
+    if values is None:  # not checked: the adopted level's exact outputs as when checked
+        outputs(model, f, x0, points, exact=True)
     summary, found = _summary(record, refinements, f, band_idx, members, names, model, points)
     model.convergence = summary
     model.warnings = list(getattr(model, "warnings", [])) + warnings + found
