@@ -38,6 +38,9 @@ from solver.time_domain.rational import discrete_powers, fit_discrete
 
 #: columns of the receptance evaluated per inverse FFT batch (bounds memory)
 _CHUNK = 256
+#: lags of a fitted kernel interpolated per block (its residue rows stay in cache)
+_LAG_BLOCK = 256
+_FOUR = np.arange(4)  # the four Lagrange nodes' offsets from the base index
 #: causality error of the inverse-FFT transfer kernels above which the causal model's
 #: transfers are used instead [-]
 TRANSFER_CAUSALITY = 0.025
@@ -222,6 +225,7 @@ def fitted_kernels(
     dx: float,
     n_near: int = 0,
     progress: Callable[[float], None] | None = None,
+    powers: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Moving Green's functions from the causal model of ``fit`` (:mod:`.causal_fit`).
 
@@ -232,6 +236,10 @@ def fitted_kernels(
     (:func:`~solver.time_domain.rational.fit_discrete`, the point receptance's weights);
     lag ``m`` of the kernel is the discrete model of the distance reached at lag ``m``
     (residues interpolated in distance, four-point Lagrange, past the near lags).
+    The basis of those fits and its passivity rows are built once, and each distance's
+    fit of all its grid columns is one factorisation (:class:`_FixedConstantFit`).
+    ``powers``: :func:`~solver.time_domain.rational.discrete_powers` of the fit's poles
+    for ``n_taps`` lags, if the caller has them already.
     Returns ``taps`` [m/N] (n_pos, n_dist, n_taps) and the static receptance the kernel
     sums to at zero speed (n_pos, n_dist) [m/N] (``nan`` when ``speed > 0``).
     """
@@ -240,7 +248,11 @@ def fitted_kernels(
     distances = np.asarray(distances, dtype=float)
     n_dist = distances.size
     n_near, grid, i0, weights = _distance_grid(speed, dt, n_taps, dx, n_near)
-    powers = discrete_powers(fit.poles, dt, n_taps)  # (L, n)
+    if powers is None:
+        powers = discrete_powers(fit.poles, dt, n_taps)  # (L, n)
+    if speed != 0.0:
+        p_ri = np.concatenate([powers.real, -powers.imag], axis=1)  # (L, 2 n)
+    grid_fit = _FixedConstantFit(fit)
     taps = np.empty((positions.size, n_dist, n_taps))
     static = np.full((positions.size, n_dist), np.nan)
     for p, x_load in enumerate(positions):
@@ -251,38 +263,94 @@ def fitted_kernels(
         )  # fmt: skip
         alpha[0] = static_target(alpha[0])
         alpha = alpha.reshape(-1, n_dist, grid.size)
-        res = np.empty((fit.poles.size, n_dist, grid.size), dtype=complex)
-        const = np.empty((n_dist, grid.size))
         for d in range(n_dist):
             # weights of this distance's own size (relative accuracy of a transfer where
             # the point receptance is large); its lag-0 column's direct term (the point
             # model's for the wheel itself) for all its columns, so its lags agree
             weight = group_weight(fit, p, alpha[:, d, 0])
             if distances[d] == 0.0:  # the wheel itself: the point model's direct term
-                c0 = fit.discrete.constant[p : p + 1]
+                c0 = float(fit.discrete.constant[p])
             else:
-                c0 = fit_discrete(fit.frequency, alpha[:, d, 0], fit.poles, dt, weight).constant
-            model = fit_discrete(
-                fit.frequency, alpha[:, d], fit.poles, dt, weight, np.repeat(c0, grid.size),
-                fit.passive_frequency, fit.passive_weight,
-            )  # fmt: skip
-            res[:, d] = model.residues
-            const[d] = model.constant
+                c0 = float(fit_discrete(fit.frequency, alpha[:, d, 0], fit.poles, dt,
+                                        weight).constant[0])  # fmt: skip
+            res = grid_fit.residues(alpha[:, d], weight, c0)  # (n_grid, n)
             if speed == 0.0:
-                taps[p, d] = (powers @ res[:, d, 0]).real
+                taps[p, d] = (powers @ res[0]).real
                 static[p, d] = alpha[0, d, 0].real
             else:
-                taps[p, d, :n_near] = np.einsum(
-                    "mk,km->m", powers[:n_near], res[:, d, :n_near]
-                ).real
-                if n_near < n_taps:
-                    r_d = res[:, d].T  # (n_grid, n)
-                    r_far = sum(weights[:, a, None] * r_d[n_near + i0 + a] for a in range(4))
-                    taps[p, d, n_near:] = np.einsum("lk,lk->l", powers[n_near:], r_far).real
-            taps[p, d, 0] += const[d, 0]
+                # Re(P r) = [Re P, -Im P] . [Re r, Im r]; the far lags' residues
+                # interpolated from their four grid rows, a block of lags at a time
+                rr = np.concatenate([res.real, res.imag], axis=1)  # (n_grid, 2 n)
+                taps[p, d, :n_near] = np.einsum("mk,mk->m", p_ri[:n_near], rr[:n_near])
+                for s in range(n_near, n_taps, _LAG_BLOCK):
+                    # the block's lags against every grid row they read (a few more
+                    # products than the four each needs, in one matrix product)
+                    far = slice(s - n_near, min(s + _LAG_BLOCK, n_taps) - n_near)
+                    g0, g1 = n_near + i0[far.start], n_near + i0[far.stop - 1] + 4
+                    at_rows = p_ri[s : s + _LAG_BLOCK] @ rr[g0:g1].T
+                    at_rows = np.take_along_axis(
+                        at_rows, (i0[far] - i0[far.start])[:, None] + _FOUR, 1
+                    )
+                    taps[p, d, s : s + _LAG_BLOCK] = np.einsum("la,la->l", weights[far], at_rows)
+            taps[p, d, 0] += c0
         if progress is not None:
             progress((p + 1) / positions.size)
     return taps, static
+
+
+class _FixedConstantFit:
+    """The residues of :func:`~solver.time_domain.rational.fit_discrete` with the poles of
+    ``fit`` and a direct term fixed, for many responses sharing one weight (the grid
+    columns of one response distance), with the rows ``Im H_d = 0`` of the fit's
+    passivity re-weighting (``fit.passive_frequency``, ``fit.passive_weight``).
+
+    The basis (partial fractions ``1 / (z - E_k)`` on the fit grid) and those rows do not
+    depend on the load position or the distance: built once. Each weight's system
+    ``A x = b`` (real and imaginary rows, then the extra rows; columns scaled to unit
+    norm) is solved for all its responses from one thin SVD ``A = U S V^T``,
+    ``x = V S^-1 U^T b`` with singular values below ``eps max(rows, n)`` of the largest
+    dropped: the minimum-norm least-squares solution ``numpy.linalg.lstsq`` (LAPACK
+    ``gelsd``, the same cut) returns (Golub & Van Loan, Matrix Computations, 4th ed.,
+    §5.5.1), to rounding, at the cost of one ``U^T b`` product for the right-hand sides.
+    """
+
+    def __init__(self, fit: TrackFit) -> None:
+        from solver.time_domain.vector_fit import _basis, _split
+
+        dt = fit.discrete.dt
+        self.real, self.cplx = _split(fit.poles)
+        e_real, e_cplx = np.exp(self.real * dt), np.exp(self.cplx * dt)
+
+        def basis(f: np.ndarray) -> np.ndarray:
+            return _basis(np.exp(2j * np.pi * np.asarray(f, dtype=float) * dt), e_real, e_cplx)
+
+        self.phi = basis(fit.frequency)
+        self.zero_rows = None
+        if fit.passive_frequency is not None and np.size(fit.passive_frequency):
+            wz = np.broadcast_to(
+                np.asarray(fit.passive_weight, dtype=float), np.shape(fit.passive_frequency)
+            )
+            self.zero_rows = wz[:, None] * basis(fit.passive_frequency).imag
+
+    def residues(self, response: np.ndarray, weight: np.ndarray, constant: float) -> np.ndarray:
+        """Complex residues ``c_k`` (n_resp, n_poles) [m/N] of the columns of ``response``
+        (nf, n_resp) [m/N] with the direct term ``constant`` [m/N], weight ``weight`` (nf,)."""
+        from solver.time_domain.vector_fit import _complex_residues
+
+        nf = self.phi.shape[0]
+        a = weight[:, None] * self.phi
+        rows = [a.real, a.imag] if self.zero_rows is None else [a.real, a.imag, self.zero_rows]
+        a = np.concatenate(rows, axis=0)
+        norms = np.linalg.norm(a, axis=0)
+        norms[norms == 0.0] = 1.0
+        u, sv, vt = np.linalg.svd(a / norms, full_matrices=False)
+        keep = sv > np.finfo(float).eps * max(a.shape) * sv[0]
+        u, sv, vt = u[:, keep], sv[keep], vt[keep]
+        b_re = weight[:, None] * (response.real - constant)
+        b_im = weight[:, None] * response.imag
+        utb = u[:nf].T @ b_re + u[nf : 2 * nf].T @ b_im  # the extra rows' targets are 0
+        coef = (vt.T @ (utb / sv[:, None])) / norms[:, None]
+        return np.ascontiguousarray(_complex_residues(coef, self.real.size).T)
 
 
 def group_weight(fit: TrackFit, p: int, lag0: np.ndarray) -> np.ndarray:
@@ -334,7 +402,10 @@ def fitted_kernel_family(
     own = lead == 0.0
     taps = np.empty((n_pos, lead.size, n_taps))
     static = np.full((n_pos, lead.size), np.nan)
-    t_own, s_own = fitted_kernels(track, fit, np.zeros(1), speed, n_taps, dx, n_near, progress)
+    powers = discrete_powers(fit.poles, fit.discrete.dt, n_taps)  # shared by both calls
+    t_own, s_own = fitted_kernels(
+        track, fit, np.zeros(1), speed, n_taps, dx, n_near, progress, powers
+    )
     taps[:, own], static[:, own] = t_own, s_own
     causality = 0.0
     if not np.all(own):
@@ -346,7 +417,9 @@ def fitted_kernel_family(
                 track, fit.positions, others, speed, fit.discrete.dt, n_taps, dx, n_near
             )
         if fitted_transfers or (fallback and causality > TRANSFER_CAUSALITY):
-            t_tr, s_tr = fitted_kernels(track, fit, others, speed, n_taps, dx, n_near)
+            t_tr, s_tr = fitted_kernels(
+                track, fit, others, speed, n_taps, dx, n_near, powers=powers
+            )
             causality = 0.0
         # no instantaneous coupling between wheels metres apart (waves take
         # milliseconds): a band-limited transfer's lag 0 is an artefact, and it can
