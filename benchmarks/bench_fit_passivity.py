@@ -26,10 +26,8 @@ enforcement's reports. Report ``uptime`` beside the figures.
 
 from __future__ import annotations
 
-import subprocess
 import sys
 import tempfile
-import time
 import types
 from pathlib import Path
 
@@ -37,6 +35,9 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE / "benchmarks"))
+
+from _reference import arguments, module_at, timed  # noqa: E402
 
 import solver.time_domain.causal_fit as causal_fit  # noqa: E402
 import solver.time_domain.passivity as passivity  # noqa: E402
@@ -89,13 +90,7 @@ class _Reference:
 
 def reference_passivity(rev: str) -> types.ModuleType:
     """``solver/time_domain/passivity.py`` of git revision ``rev`` as a module."""
-    spec = f"{rev}:solver/time_domain/passivity.py"
-    git = ["git", "-C", str(HERE), "show", spec]
-    text = subprocess.run(git, check=True, capture_output=True, text=True).stdout
-    module = types.ModuleType("passivity_reference")
-    sys.modules[module.__name__] = module  # its dataclass looks itself up there
-    exec(compile(text, f"{rev}:passivity.py", "exec"), module.__dict__)
-    return module
+    return module_at(rev, "solver/time_domain/passivity.py", "passivity_reference")
 
 
 def run_case(case: str) -> None:
@@ -145,25 +140,8 @@ def capture(case: str):
     return fits, enforces
 
 
-def timed(calls, fn, repeat: int = 2):
-    """Least CPU [s] of ``repeat`` passes of ``fn`` over ``calls``, and the last results."""
-    from threadpoolctl import threadpool_limits
-
-    best, out = np.inf, []
-    with threadpool_limits(limits=1, user_api="blas"):
-        for _ in range(repeat):
-            t0 = time.process_time()
-            out = [fn(*a, **k) for a, k in calls]
-            best = min(best, time.process_time() - t0)
-    return best, out
-
-
 def main() -> None:
-    args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    rev = "70156bb"
-    if "--reference" in sys.argv:
-        rev = sys.argv[sys.argv.index("--reference") + 1]
-        args.remove(rev)
+    args, rev = arguments("70156bb")
     case = args[0] if args else "two_layer_4_wheels"
     fits, enforces = capture(case)
     print(f"{case}: {len(fits)} fit_track calls, {len(enforces)} enforce calls")

@@ -21,9 +21,7 @@ receptances are equal. Report ``uptime`` beside the figures.
 
 from __future__ import annotations
 
-import subprocess
 import sys
-import time
 import types
 from pathlib import Path
 
@@ -33,6 +31,7 @@ HERE = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE / "benchmarks"))
 
+from _reference import arguments, module_at, timed  # noqa: E402
 from bench_fit_passivity import run_case  # noqa: E402
 
 import solver.time_domain.moving as moving  # noqa: E402
@@ -40,13 +39,7 @@ import solver.time_domain.moving as moving  # noqa: E402
 
 def reference_moving(rev: str) -> types.ModuleType:
     """``solver/time_domain/moving.py`` of git revision ``rev`` as a module."""
-    spec = f"{rev}:solver/time_domain/moving.py"
-    git = ["git", "-C", str(HERE), "show", spec]
-    text = subprocess.run(git, check=True, capture_output=True, text=True).stdout
-    module = types.ModuleType("moving_reference")
-    sys.modules[module.__name__] = module  # its dataclass looks itself up there
-    exec(compile(text, f"{rev}:moving.py", "exec"), module.__dict__)
-    return module
+    return module_at(rev, "solver/time_domain/moving.py", "moving_reference")
 
 
 def capture(case: str) -> list:
@@ -67,25 +60,8 @@ def capture(case: str) -> list:
     return calls
 
 
-def timed(calls, fn, repeat: int = 2):
-    """Least CPU [s] of ``repeat`` passes of ``fn`` over ``calls``, and the last results."""
-    from threadpoolctl import threadpool_limits
-
-    best, out = np.inf, []
-    with threadpool_limits(limits=1, user_api="blas"):
-        for _ in range(repeat):
-            t0 = time.process_time()
-            out = [fn(*a, **k) for a, k in calls]
-            best = min(best, time.process_time() - t0)
-    return best, out
-
-
 def main() -> None:
-    args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    rev = "b3d6d43"
-    if "--reference" in sys.argv:
-        rev = sys.argv[sys.argv.index("--reference") + 1]
-        args.remove(rev)
+    args, rev = arguments("b3d6d43")
     case = args[0] if args else "two_layer_4_wheels"
     calls = capture(case)
     print(f"{case}: {len(calls)} fitted_kernels calls")
