@@ -69,17 +69,10 @@ def weighted_lstsq_columns(
     Computations, 4th ed., §5.3.3). A column whose ``R_A`` has a condition number above
     :data:`QR_CONDITION_LIMIT` is solved by the SVD (:func:`weighted_lstsq`) instead.
     Returns (nb, nr)."""
-    from scipy.linalg import lapack
-
     nb, nr = phi.shape[1], response.shape[1]
     systems, norms = column_systems(phi, response, w, zero_rows)
-    r_a, qtb = np.zeros((nr, nb, nb)), np.empty((nr, nb))
-    for j in range(nr):
-        qr, _, _, info = lapack.dgeqrf(systems[j].T, lwork=64 * (nb + 1), overwrite_a=True)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"dgeqrf failed (info {info})")
-        r_a[j] = np.triu(qr[:nb, :nb])
-        qtb[j] = qr[:nb, nb]
+    tri = _triangles(systems)
+    r_a, qtb = tri[:, :, :nb], tri[:, :, nb]
     sv = np.linalg.svd(r_a, compute_uv=False)
     ok = sv[:, -1] * QR_CONDITION_LIMIT > sv[:, 0]
     coef = np.empty((nr, nb))
@@ -100,17 +93,25 @@ def column_triangles(
     (nr, nb): what :func:`weighted_lstsq_columns` factors, kept so that the same systems
     can be solved again with rows added or the last coefficient fixed
     (:func:`solve_triangles`) without triangularising the ``2 nf`` rows again."""
+    systems, norms = column_systems(phi, response, w, None)
+    return _triangles(systems), norms
+
+
+def _triangles(systems: np.ndarray) -> np.ndarray:
+    """The upper triangles ``[R_A | Q^T b]`` (nr, nb, nb + 1) of the systems
+    ``[A_j | b_j]`` of :func:`column_systems` (each triangularised in place: Householder
+    QR of the augmented matrix, LAPACK ``dgeqrf``; the row ``rho`` of the residual left
+    out)."""
     from scipy.linalg import lapack
 
-    nb, nr = phi.shape[1], response.shape[1]
-    systems, norms = column_systems(phi, response, w, None)
-    tri = np.empty((nr, nb, nb + 1))
+    nr, n_cols = systems.shape[:2]
+    tri = np.empty((nr, n_cols - 1, n_cols))
     for j in range(nr):
-        qr, _, _, info = lapack.dgeqrf(systems[j].T, lwork=64 * (nb + 1), overwrite_a=True)
+        qr, _, _, info = lapack.dgeqrf(systems[j].T, lwork=64 * n_cols, overwrite_a=True)
         if info != 0:
             raise np.linalg.LinAlgError(f"dgeqrf failed (info {info})")
-        tri[j] = np.triu(qr[:nb])
-    return tri, norms
+        tri[j] = np.triu(qr[: n_cols - 1])
+    return tri
 
 
 def solve_triangles(

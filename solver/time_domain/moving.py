@@ -34,7 +34,12 @@ from solver.time_domain.green import (
     impulse_response,
     truncation_error,
 )
-from solver.time_domain.rational import discrete_powers, fit_discrete
+from solver.time_domain.rational import (
+    discrete_basis,
+    discrete_powers,
+    fit_discrete,
+    zero_imag_rows,
+)
 
 #: columns of the receptance evaluated per inverse FFT batch (bounds memory)
 _CHUNK = 256
@@ -315,22 +320,14 @@ class _FixedConstantFit:
     """
 
     def __init__(self, fit: TrackFit) -> None:
-        from solver.time_domain.vector_fit import _basis, _split
+        from solver.time_domain.vector_fit import _split
 
         dt = fit.discrete.dt
         self.real, self.cplx = _split(fit.poles)
-        e_real, e_cplx = np.exp(self.real * dt), np.exp(self.cplx * dt)
-
-        def basis(f: np.ndarray) -> np.ndarray:
-            return _basis(np.exp(2j * np.pi * np.asarray(f, dtype=float) * dt), e_real, e_cplx)
-
-        self.phi = basis(fit.frequency)
-        self.zero_rows = None
-        if fit.passive_frequency is not None and np.size(fit.passive_frequency):
-            wz = np.broadcast_to(
-                np.asarray(fit.passive_weight, dtype=float), np.shape(fit.passive_frequency)
-            )
-            self.zero_rows = wz[:, None] * basis(fit.passive_frequency).imag
+        self.phi = discrete_basis(fit.frequency, self.real, self.cplx, dt)
+        self.zero_rows = zero_imag_rows(
+            fit.passive_frequency, fit.passive_weight, self.real, self.cplx, dt
+        )
 
     def residues(self, response: np.ndarray, weight: np.ndarray, constant: float) -> np.ndarray:
         """Complex residues ``c_k`` (n_resp, n_poles) [m/N] of the columns of ``response``

@@ -145,6 +145,35 @@ def discrete_taps(poles, dt, residues, constant, n_taps: int) -> np.ndarray:
     return taps
 
 
+def discrete_basis(
+    frequency: np.ndarray, real: np.ndarray, cplx: np.ndarray, dt: float, constant: bool = False
+) -> np.ndarray:
+    """The basis of :func:`fit_discrete` at ``frequency`` [Hz]: the partial fractions
+    ``1 / (z - E)`` in ``z = exp(i w dt)``, ``E = exp(p dt)`` of the real poles ``real``
+    and the pairs ``cplx`` [rad/s] (:func:`~solver.time_domain.vector_fit._basis`), and
+    with ``constant`` a last column of ones (the direct term). (nf, n [+ 1]) complex."""
+    from solver.time_domain.vector_fit import _basis
+
+    z = np.exp(2j * np.pi * np.asarray(frequency, dtype=float) * dt)
+    phi = _basis(z, np.exp(real * dt), np.exp(cplx * dt))
+    if constant:
+        phi = np.concatenate([phi, np.ones((z.size, 1))], axis=1)
+    return phi
+
+
+def zero_imag_rows(
+    zero_imag: np.ndarray | None, zero_weight: np.ndarray | None, real: np.ndarray,
+    cplx: np.ndarray, dt: float, constant: bool = False,
+) -> np.ndarray | None:  # fmt: skip
+    """The least-squares rows ``Im H_d = 0`` at ``zero_imag`` [Hz], weighted ``zero_weight``
+    [-] (the passivity re-weighting of :func:`~solver.time_domain.causal_fit.fit_track`):
+    the imaginary part of :func:`discrete_basis` there; ``None`` for no frequencies."""
+    if zero_imag is None or not np.size(zero_imag):
+        return None
+    wz = np.broadcast_to(np.asarray(zero_weight, dtype=float), np.shape(zero_imag))
+    return wz[:, None] * discrete_basis(zero_imag, real, cplx, dt, constant).imag
+
+
 def fit_discrete(
     frequency: np.ndarray, response: np.ndarray, poles: np.ndarray, dt: float,
     weight: np.ndarray | None = None, constant: np.ndarray | None = None,
@@ -163,27 +192,15 @@ def fit_discrete(
     ``1 / (s - p)`` (:func:`solver.time_domain.vector_fit.fit_residues`): real poles give
     real coefficients, a pair ``E, conj E`` the two real coefficients of its residue.
     """
-    from solver.time_domain.vector_fit import _all_poles, _basis, _complex_residues, _split
+    from solver.time_domain.vector_fit import _all_poles, _complex_residues, _split
 
     real, cplx = _split(poles)
-    e_real, e_cplx = np.exp(real * dt), np.exp(cplx * dt)
-
-    def basis(f: np.ndarray) -> np.ndarray:
-        z = np.exp(2j * np.pi * np.asarray(f, dtype=float) * dt)
-        phi = _basis(z, e_real, e_cplx)
-        if constant is None:
-            phi = np.concatenate([phi, np.ones((z.size, 1))], axis=1)
-        return phi
-
-    phi = basis(frequency)
+    phi = discrete_basis(frequency, real, cplx, dt, constant is None)
     nf = phi.shape[0]
     response = np.asarray(response, dtype=complex).reshape(nf, -1)
     if constant is not None:
         response = response - np.asarray(constant, dtype=float)[None, :]
-    zero_rows = None
-    if zero_imag is not None and np.size(zero_imag):
-        wz = np.broadcast_to(np.asarray(zero_weight, dtype=float), np.shape(zero_imag))
-        zero_rows = wz[:, None] * basis(zero_imag).imag
+    zero_rows = zero_imag_rows(zero_imag, zero_weight, real, cplx, dt, constant is None)
     w = np.ones(nf) if weight is None else np.asarray(weight, dtype=float)
     if w.ndim == 1:
         coef = least_squares.weighted_lstsq(phi, response, w, zero_rows)
@@ -210,18 +227,10 @@ class DiscreteColumnFit:
 
         self.dt = dt
         self.real, self.cplx = _split(poles)
-        self.phi = self.basis(frequency)
+        self.phi = discrete_basis(frequency, self.real, self.cplx, dt, constant=True)
         response = np.asarray(response, dtype=complex).reshape(self.phi.shape[0], -1)
         weight = np.asarray(weight, dtype=float)
         self.tri, self.norms = least_squares.column_triangles(self.phi, response, weight)
-
-    def basis(self, frequency: np.ndarray) -> np.ndarray:
-        """``1 / (z - E)`` partial fractions and the constant at ``frequency`` [Hz]."""
-        from solver.time_domain.vector_fit import _basis
-
-        z = np.exp(2j * np.pi * np.asarray(frequency, dtype=float) * self.dt)
-        phi = _basis(z, np.exp(self.real * self.dt), np.exp(self.cplx * self.dt))
-        return np.concatenate([phi, np.ones((z.size, 1))], axis=1)
 
     def fit(self, zero_imag: np.ndarray | None = None, zero_weight: np.ndarray | None = None,
             columns: np.ndarray | None = None,
@@ -232,10 +241,7 @@ class DiscreteColumnFit:
         from solver.time_domain.vector_fit import _all_poles, _complex_residues
 
         cols = np.arange(self.norms.shape[0]) if columns is None else np.asarray(columns)
-        zero_rows = None
-        if zero_imag is not None and np.size(zero_imag):
-            wz = np.broadcast_to(np.asarray(zero_weight, dtype=float), np.shape(zero_imag))
-            zero_rows = wz[:, None] * self.basis(zero_imag).imag
+        zero_rows = zero_imag_rows(zero_imag, zero_weight, self.real, self.cplx, self.dt, True)
         rows = 2 * self.phi.shape[0]
         coef = least_squares.solve_triangles(
             self.tri[cols], self.norms[cols], rows, zero_rows, constant
