@@ -552,6 +552,9 @@ def _add_client_commands(sub) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from app.blas_threads import default_to_one
+
+    default_to_one()  # before anything loads numpy (app.blas_threads: measured)
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "assess":  # its own parser, options in any order
         from app.assess import main as assess_main

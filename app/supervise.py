@@ -23,17 +23,12 @@ from pathlib import Path
 
 from sqlalchemy import update
 
+from app.blas_threads import ONE_BLAS_THREAD
 from app.config import Settings
 from app.db import Job, session_scope, utcnow
 from app.queue import load_queue
 
 log = logging.getLogger(__name__)
-
-#: the worker's processes each run one job on one core: BLAS's own threads on top of
-#: them oversubscribe the cores (measured: a small matrix product of the slab/ground
-#: model took 118 ms of CPU with OpenBLAS's default two threads on busy cores, 3.6 ms
-#: with one). A value in the environment wins.
-ONE_BLAS_THREAD = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 def processes(

@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 import shlex
 
+import pytest
 import yaml
 
 from app.cli import build_parser
@@ -58,12 +59,43 @@ def test_worker_healthcheck_names_the_celery_app():
 
 def test_workers_run_one_blas_thread_per_process():
     """The worker's processes each take one core; BLAS threads on top oversubscribe it
-    (app.supervise.ONE_BLAS_THREAD): the image and the embedded worker set one thread."""
-    from app.supervise import ONE_BLAS_THREAD
+    (app.blas_threads.ONE_BLAS_THREAD): the image and the embedded worker set one thread."""
+    from app.blas_threads import ONE_BLAS_THREAD
 
     text = (ROOT / "Dockerfile").read_text()
     for name, value in ONE_BLAS_THREAD.items():
         assert re.search(rf"^\s*(ENV\s+)?{name}={value}\b", text, flags=re.M), name
+
+
+_BLAS_THREADS_AFTER_CLI = """
+import sys
+from app.cli import main
+main(["validate", sys.argv[1]])
+import numpy  # loaded after the command line set its defaults
+from threadpoolctl import threadpool_info
+print(max(p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"))
+"""
+
+
+@pytest.mark.parametrize(("told", "threads"), [(None, 1), ("2", 2)])
+def test_the_command_line_runs_one_blas_thread_unless_told(told, threads):
+    """``railvib run`` on one BLAS thread (app.blas_threads: the tram scenario took 43 s
+    wall with OpenBLAS's default threads on 2 cores, 20 s with one); a value the user
+    set wins."""
+    import os
+    import subprocess
+    import sys
+
+    from app.blas_threads import ONE_BLAS_THREAD
+    from tests.conftest import SCENARIOS
+
+    env = {k: v for k, v in os.environ.items() if k not in ONE_BLAS_THREAD}
+    if told is not None:
+        env["OPENBLAS_NUM_THREADS"] = told
+    scenario = str(SCENARIOS / "metro_slab_steel_wheel.json")
+    out = subprocess.run([sys.executable, "-c", _BLAS_THREADS_AFTER_CLI, scenario], env=env,
+                         cwd=ROOT, capture_output=True, text=True, check=True).stdout  # fmt: skip
+    assert int(out.split()[-1]) == threads, out
 
 
 def test_the_embedded_worker_gets_one_blas_thread_unless_told(monkeypatch):
