@@ -57,13 +57,41 @@ def test_periodogram_equals_scipy(n, window):
     assert np.max(np.abs(p - p_ref)) < 1e-12 * np.max(p_ref)
 
 
-def test_row_convolution_equals_fftconvolve():
-    """The static state's row convolution is scipy.signal.fftconvolve's to 1e-12."""
+def test_fast_length_is_scipys_next_fast_len():
+    """The static state's FFT length: the least 5-smooth number, as scipy's for real
+    transforms, over every length up to 2^13 and some large ones."""
+    import scipy.fft
+
+    from solver.time_domain.loop import fast_length
+
+    for n in [*range(1, 8193), 203_965, 2**18 + 1, 1_000_003]:
+        assert fast_length(n) == scipy.fft.next_fast_len(n, real=True), n
+
+
+def test_static_rail_displacement_equals_fftconvolve():
+    """The static state's convolutions (one circular window of a fast length, not a
+    power of 2 here, the products summed over the phases and the wheels before one
+    inverse FFT) equal the full linear convolutions by scipy.signal.fftconvolve, summed
+    over the phases and the wheels, to 1e-12 (round-off of transforms of 2 x 10^4
+    samples; the window's wrap-around must stay before the steps asked for)."""
     import scipy.signal
 
-    from solver.time_domain.loop import _convolve_rows
+    from solver.time_domain.loop import convolution_window, static_rail_displacement
 
     rng = np.random.default_rng(3)
-    a, b = rng.standard_normal((8, 5000)), rng.standard_normal((8, 2967))
-    want = scipy.signal.fftconvolve(a, b, axes=-1)
-    assert np.max(np.abs(_convolve_rows(a, b) - want)) < 1e-12 * np.max(np.abs(want))
+    nw, n_pos, n_taps, n = 2, 8, 2967, 17000
+    taps = rng.standard_normal((nw, nw, n_pos, n_taps))
+    before = rng.random((nw, n_pos, n_taps - 1 + n))
+    loads = np.array([61e3, 83e3])
+    correction = rng.standard_normal((nw, nw, n_pos))
+    now = before[:, :, n_taps - 1 :]
+    m = convolution_window(before.shape[-1], n_taps, n_taps - 1, n)
+    assert m & (m - 1) and m < 2 ** int(np.ceil(np.log2(n + 2 * n_taps - 2)))
+    want = np.zeros((nw, n))
+    for i in range(nw):
+        for j in range(nw):
+            full = scipy.signal.fftconvolve(before[j], taps[i, j], axes=-1)
+            want[i] += loads[j] * full[:, n_taps - 1 : n_taps - 1 + n].sum(axis=0)
+            want[i] += loads[j] * correction[i, j] @ now[j]
+    got = static_rail_displacement(taps, before, loads, correction, now)
+    assert np.max(np.abs(got - want)) < 1e-12 * np.max(np.abs(want))

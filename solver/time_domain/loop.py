@@ -559,14 +559,31 @@ def run_fast_python(problem: Problem, block: int | None = None) -> Histories:
     return Histories(state.force, state.wheel, state.rail, int(failures))
 
 
-def _convolve_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Full linear convolution of each row of ``a`` with the same row of ``b`` by FFT
-    (``scipy.signal.fftconvolve(a, b, axes=-1)``, with numpy's FFT: importing
-    ``scipy.signal`` and ``scipy.fft`` costs about 1.5 s of CPU, issue 11)."""
-    n = a.shape[-1] + b.shape[-1] - 1
-    m = 1 << (n - 1).bit_length()
-    spec = np.fft.rfft(a, m, axis=-1) * np.fft.rfft(b, m, axis=-1)
-    return np.fft.irfft(spec, m, axis=-1)[..., :n]
+def fast_length(n: int) -> int:
+    """The least ``2^a 3^b 5^c >= n``: a length numpy's FFT (pocketfft) transforms about
+    as fast per sample as a power of 2 (``scipy.fft.next_fast_len``, without importing
+    ``scipy.fft``)."""
+    best = 1 << max(int(n) - 1, 0).bit_length()
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            k = p35
+            while k < n:
+                k *= 2
+            best = min(best, k)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
+def convolution_window(n_a: int, n_b: int, start: int, count: int) -> int:
+    """FFT length [samples] for samples ``start .. start + count - 1`` of the full linear
+    convolution of an ``n_a``- with an ``n_b``-sample sequence by one circular window:
+    ``m >= max(n_a + n_b - 1 - start, start + count)`` (:func:`fast_length`), so that the
+    convolution's samples from ``m`` on, which fold onto ``0 .. n_a + n_b - 2 - m``, land
+    before ``start``."""
+    return fast_length(max(n_a + n_b - 1 - start, start + count))
 
 
 def static_rail_displacement(
@@ -586,10 +603,19 @@ def static_rail_displacement(
     """
     nw, _, _, n_taps = taps.shape
     n = weights_now.shape[-1]
-    out = np.zeros((nw, n))
+    start = n_taps - 1  # the full convolution's sample of step 0
+    m = convolution_window(weights_before.shape[-1], n_taps, start, n)
+    # sum_j P0_j sum_p (w_jp * h_ijp): the rows' products summed over the phases and the
+    # loading wheels before one inverse transform per wheel (linearity), each wheel's
+    # weights transformed once
+    spec = np.zeros((nw, m // 2 + 1), dtype=complex)
+    for j in range(nw):
+        w_spec = np.fft.rfft(weights_before[j], m, axis=-1)  # (P, m // 2 + 1)
+        for i in range(nw):
+            h_spec = np.fft.rfft(taps[i, j], m, axis=-1)
+            spec[i] += static_loads[j] * np.einsum("pf,pf->f", w_spec, h_spec)
+    out = np.ascontiguousarray(np.fft.irfft(spec, m, axis=-1)[:, start : start + n])
     for i in range(nw):
         for j in range(nw):
-            full = _convolve_rows(weights_before[j], taps[i, j])
-            out[i] += static_loads[j] * full[:, n_taps - 1 : n_taps - 1 + n].sum(axis=0)
             out[i] += static_loads[j] * np.einsum("p,pn->n", correction[i, j], weights_now[j])
     return out
