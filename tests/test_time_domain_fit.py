@@ -172,3 +172,28 @@ def test_a_frequency_wise_bound_not_met_is_reported_and_warned(bound, warned):
     if warned:
         assert f"{100 * fit.local_max_error:.1f} %" in warning
         assert "bound 1e-10 %" in warning and "time_domain.fit_local_error" in warning
+
+
+def test_a_refit_given_the_point_receptances_is_the_same_fit():
+    """fit_track given an earlier fit's point receptances (``exact``, as the refit with
+    the moving kernels' transfers is, simulate._pole_fit) makes the fit it makes when it
+    computes them itself: the same receptances, poles and errors, bit for bit (only
+    the track's receptances at the kernel positions are not computed twice)."""
+    from app.schema import load_scenario, solver_scenario
+    from solver.time_domain.causal_fit import fit_track
+    from solver.track import build_track
+
+    sc = solver_scenario(load_scenario(SCENARIOS / "ballasted_flat_300kmh.json"))
+    dt = 1.0 / sc.analysis.time_domain.sample_rate
+    track = build_track(sc.track)
+    positions = 0.6 / 8 * np.arange(8)
+    first = fit_track(track, positions, np.zeros(1), sc.analysis.frequencies, dt)
+    travel = np.array([0.5, 2.0])
+    args = (track, positions, np.zeros(1), sc.analysis.frequencies, dt)
+    own = fit_track(*args, min_poles=first.point.n_poles, distances=travel)
+    given = fit_track(*args, min_poles=first.point.n_poles, distances=travel,
+                      exact=first.exact)  # fmt: skip
+    assert np.array_equal(given.exact, own.exact)
+    assert np.array_equal(given.point.poles, own.point.poles)
+    assert np.array_equal(given.discrete.residues, own.discrete.residues)
+    assert given.error == own.error and given.local_max_error == own.local_max_error

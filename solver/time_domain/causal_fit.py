@@ -242,6 +242,7 @@ def fit_track(
     distances: np.ndarray | None = None,
     local_tolerance: float | None = None,
     local_floor: float = 0.0,
+    exact: np.ndarray | None = None,
 ) -> TrackFit:
     """Poles for the receptances of ``track`` at load ``positions`` [m] (their point
     receptances), between wheels ``leads`` [m] apart and at ``distances`` [m] (transfer
@@ -262,13 +263,19 @@ def fit_track(
     times below its peak, be off by several per cent (the two-layer track's four-wheel
     kernels: 10 % at 2 kHz with 40 poles). Up to ``LOCAL_POLE_COUNTS`` poles are tried;
     among the fits within ``tolerance`` of the peak, the one with the least
-    ``max(error / tolerance, local / local_tolerance)`` is kept."""
+    ``max(error / tolerance, local / local_tolerance)`` is kept.
+
+    ``exact``: the point receptances at ``positions`` on the fit grid (0 Hz:
+    :func:`static_target`) [m/N], if the caller has them: the ``exact`` of an earlier
+    fit of the same track, positions, analysis frequencies and ``dt`` (the refit with
+    the moving kernels' transfers, :func:`~solver.time_domain.simulate._pole_fit`)."""
     freq, in_band, w_full = fit_band(analysis_frequencies, dt)
     positions = np.asarray(positions, dtype=float)
-    exact = np.column_stack(
-        [receptances(track, freq, float(x), np.array([float(x)]))[:, 0] for x in positions]
-    )
-    exact[0] = static_target(exact[0])
+    if exact is None:
+        exact = np.column_stack(
+            [receptances(track, freq, float(x), np.array([float(x)]))[:, 0] for x in positions]
+        )
+        exact[0] = static_target(exact[0])
     pick = np.unique(np.linspace(0, positions.size - 1, min(POSITIONS_FOR_POLES, positions.size))
                      .round().astype(int))  # fmt: skip
     cols = [exact[:, pick]]

@@ -272,9 +272,10 @@ def _pole_fit(
     n_taps, tail = kernel_length(fit, n_values)
     if scenario.speed > 0.0:  # the poles must hold the transfers the moving kernels read
         travel = scenario.speed * dt * n_taps * TRANSFER_FRACTIONS
+        # the same point receptances as the first fit's
         fit = fit_track(track, positions, leads, freq, dt, min_poles=fit.point.n_poles,
-                        distances=travel, local_tolerance=local,
-                        local_floor=floor)  # fmt: skip
+                        distances=travel, local_tolerance=local, local_floor=floor,
+                        exact=fit.exact)  # fmt: skip
         if fit.error > FIT_LIMIT:
             raise ModelInputError(_fit_failure(fit))
         n_taps, tail = kernel_length(fit, n_values)
