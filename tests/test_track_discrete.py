@@ -456,3 +456,24 @@ def test_offset_receptances_are_transfer_receptances():
         for i, xl in enumerate(loads):
             ref = t.transfer_receptance(f, xl, xl + d)
             assert np.allclose(got[:, i], ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("track", [BALLASTED, SLAB], ids=["ballasted", "slab"])
+def test_bay_amplitudes_are_the_amplitudes_on_the_bay_grid(track):
+    """Lattice.bay_amplitudes (the seat forces' 32 load positions per bay: the rail's
+    exponentials read from one table, (3) by the inverses of its two J x J matrices)
+    equals Lattice.amplitudes (batched LU solves) at ``q L / 32``, to 1e-12 of the
+    largest amplitude at each frequency from 1 Hz to 25 kHz (measured 1.5e-13
+    ballasted, 1.7e-13 slab: ``e^(-mu (L - zeta))`` from ``(32 - q) L / 32``, ~1e-16
+    |mu L| of round-off in the argument, and the inverses' products, whose halved sum
+    and difference cancel where the two matrices' inverses nearly agree).
+    """
+    t = build_track(track)
+    lat = t.lattice(np.geomspace(1.0, 25e3, 300))
+    n = 32
+    want = lat.amplitudes(t.spacing / n * np.arange(n))
+    got = lat.bay_amplitudes(n)
+    for g, w in zip(got, want, strict=True):
+        assert g.shape == w.shape
+        scale = np.abs(w).max(axis=(1, 2), keepdims=True)
+        assert np.max(np.abs(g - w) / scale) < 1e-12

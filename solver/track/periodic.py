@@ -147,12 +147,45 @@ class Lattice:
         ``zeta`` (nl,) in ``[0, L)``. Solves (3) as two J x J systems (sum and
         difference), batched over frequency. Returns two (nf, J, nl) arrays [-].
         """
-        nr, nj = self.n_rail, self.rho.shape[1]
         mu = self.rail.decay[:, :, None]
-        e_plus = np.zeros((self.rho.shape[0], nj, zeta.size), complex)
+        return self._amplitudes(
+            np.exp(-mu * (self.spacing - zeta[None, None, :])), np.exp(-mu * zeta[None, None, :])
+        )
+
+    def bay_amplitudes(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`amplitudes` for loads at ``zeta_q = q L / n``, ``q = 0 .. n - 1`` (a bay's
+        load grid, :mod:`solver.track.seat_forces`), for many loads at once: the rail's
+        ``e^(-mu zeta_q)`` and ``e^(-mu (L - zeta_q)) = e^(-mu zeta_(n - q))`` read from
+        one table of ``e^(-mu k L / n)``, ``k = 0 .. n`` (half the complex exponentials),
+        and (3) solved by the inverses of its two J x J matrices ``A = V - U`` (sum) and
+        ``B = U + V`` (difference), of which only the rail's columns meet ``e+-``:
+        ``r+ = P e+ + Q e-``, ``r- = Q e+ + P e-`` with ``P = (A^-1 - B^-1) / 2`` and
+        ``Q = (A^-1 + B^-1) / 2`` (instead of a batched LU solve per matrix with ``n``
+        right-hand sides). Round-off apart (``L - zeta_q`` is not ``(n - q) L / n`` to the
+        last bit; the inverses' products), the values of :meth:`amplitudes`.
+        Returns two (nf, J, n) arrays [-].
+        """
+        nr = self.n_rail
+        k = (self.spacing / n) * np.arange(n + 1)
+        table = np.exp(-self.rail.decay[:, :, None] * k[None, None, :])  # (nf, Jr, n + 1)
+        e_plus, e_minus = table[:, :, n:0:-1], table[:, :, :n]
+        rho = self.rho[:, :, None]
+        lam = self.lam[:, None, :]
+        u = rho / (lam - rho)
+        v = rho / (1.0 - rho * lam)
+        inv_sum = np.linalg.inv(v - u)[:, :, :nr]  # (nf, J, Jr)
+        inv_diff = np.linalg.inv(u + v)[:, :, :nr]
+        p, q = 0.5 * (inv_sum - inv_diff), 0.5 * (inv_sum + inv_diff)
+        return p @ e_plus + q @ e_minus, q @ e_plus + p @ e_minus
+
+    def _amplitudes(self, rail_plus: np.ndarray, rail_minus: np.ndarray):
+        """(3) solved for the loads whose rail terms of ``e+``, ``e-`` are ``rail_plus``,
+        ``rail_minus`` (nf, J_r, nl) (the slab's are 0): ``r+``, ``r-`` (nf, J, nl)."""
+        nr, nj = self.n_rail, self.rho.shape[1]
+        e_plus = np.zeros((self.rho.shape[0], nj, rail_plus.shape[-1]), complex)
         e_minus = np.zeros_like(e_plus)
-        e_plus[:, :nr] = np.exp(-mu * (self.spacing - zeta[None, None, :]))
-        e_minus[:, :nr] = np.exp(-mu * zeta[None, None, :])
+        e_plus[:, :nr] = rail_plus
+        e_minus[:, :nr] = rail_minus
         rho = self.rho[:, :, None]
         lam = self.lam[:, None, :]
         u = rho / (lam - rho)

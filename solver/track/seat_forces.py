@@ -327,7 +327,7 @@ def seat_force_blocks(
     # (J, nfd): each bay's contraction over the phases then runs along contiguous
     # frequencies (three times faster than over the (nfd, J, phases) layout)
     coefs = [np.ascontiguousarray(r.transpose(2, 1, 0))
-             for r in lat.amplitudes(step * np.arange(grid_per_bay))]  # fmt: skip
+             for r in lat.bay_amplitudes(grid_per_bay)]  # fmt: skip
     log_lam = np.ascontiguousarray(np.log(lat.lam).T)
     static = seat_reactions(track, np.zeros(1), step * np.arange(lo, hi + 1), seat)[0]
     local = is_local(track)
