@@ -289,3 +289,28 @@ def test_base_force_through_a_ballast_mass():
     below = k / (k - 300.0 * omega[1] ** 2)
     k_low = 2e8 * (k - 300.0 * omega[1] ** 2) / (2e8 + k - 300.0 * omega[1] ** 2)
     assert two[0] == pytest.approx(k_low / (k_low - m * omega[1] ** 2) * below, rel=1e-12)
+
+
+def test_phase_spectra_in_one_reused_buffer_are_the_fresh_ones():
+    """_phase_spectra writing a bay's shares into the one zeroed buffer every bay uses
+    gives the spectra of a fresh array, bit for bit (the shares summed in the same
+    sample order, np.add.at as np.bincount), and leaves the buffer zero for the next
+    bay: a 300 km/h wheel over three bays, 50 kHz, 32 positions per bay."""
+    from solver.track.seat_forces import _bursts, _grid_shares, _phase_spectra
+
+    rng = np.random.default_rng(12)
+    n, m_fft, per_bay = 1200, 4096, 32
+    u = (5.0 + (83.3 * 2e-5) * np.arange(n)) / (L / per_bay)  # grid steps from 0
+    force = 1e5 + 1e4 * rng.standard_normal(n)
+    lo = int(np.floor(u.min()))
+    parts = _grid_shares(u - lo, force, lo, int(np.ceil(u.max())), per_bay)
+    idx = np.arange(n)
+    b_lo, first, last = _bursts(parts, idx, n)
+    work = np.zeros(per_bay * m_fft)
+    assert np.flatnonzero(last >= 0).size >= 3
+    for b in np.flatnonzero(last >= 0):
+        sample = idx - int(first[b]) + 100
+        fresh = _phase_spectra(parts, int(b + b_lo), sample, m_fft, per_bay)
+        reused = _phase_spectra(parts, int(b + b_lo), sample, m_fft, per_bay, work)
+        assert np.array_equal(fresh, reused)
+        assert not np.any(work)

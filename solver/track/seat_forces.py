@@ -339,10 +339,11 @@ def seat_force_blocks(
         mass_w2 = track.layers.sleeper_mass * omega**2
     base = None if transmission is None else transmission(omega)
     powers: dict[int, np.ndarray] = {}  # the multipliers' powers, one per bay distance
+    work = np.zeros(grid_per_bay * m_fft)  # every bay's shares, written and cleared
     for b in np.flatnonzero(last >= 0):
         bay = int(b + b_lo)
         w0 = int(first[b]) - pre  # the block's first sample
-        spec = _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay)  # (phases, nf)
+        spec = _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay, work)  # (phases, nf)
         m = seat - bay
         coef = coefs[0] if m >= 1 else coefs[1]
         e = m - 1 if m >= 1 else -m  # lambda^(m-1) or lambda^-m, (J, nfd)
@@ -401,18 +402,28 @@ def _bursts(parts, idx: np.ndarray, n: int) -> tuple[int, np.ndarray, np.ndarray
     return b_lo, first, last
 
 
-def _phase_spectra(parts, bay: int, sample: np.ndarray, m_fft: int, grid_per_bay: int):
+def _phase_spectra(parts, bay: int, sample: np.ndarray, m_fft: int, grid_per_bay: int,
+                   work: np.ndarray | None = None):  # fmt: skip
     """The spectra (phases, m_fft // 2 + 1) [N s] of each phase's share of the force in
-    ``bay``, over a block of ``m_fft`` samples (``sample`` the samples' index in it)."""
-    flat, weights = [], []
+    ``bay``, over a block of ``m_fft`` samples (``sample`` the samples' index in it).
+
+    ``work``: zeros (grid_per_bay * m_fft,) to write the shares into, left zero again
+    (a bay's shares are a few hundred samples of the block: one buffer for every bay
+    instead of a new 8 MB array each, whose first touch costs as much again as its
+    transform). The shares are summed in sample order either way (``np.add.at``
+    as ``np.bincount``)."""
+    flat_parts, weights = [], []
     for bays, phase, share in parts:
         sel = bays == bay
-        flat.append(phase[sel] * m_fft + sample[sel])
+        flat_parts.append(phase[sel] * m_fft + sample[sel])
         weights.append(share[sel])
-    shares = np.bincount(
-        np.concatenate(flat), np.concatenate(weights), minlength=grid_per_bay * m_fft
-    ).reshape(grid_per_bay, m_fft)
-    return np.fft.rfft(shares, axis=1)
+    flat = np.concatenate(flat_parts)
+    if work is None:
+        work = np.zeros(grid_per_bay * m_fft)
+    np.add.at(work, flat, np.concatenate(weights))
+    spec = np.fft.rfft(work.reshape(grid_per_bay, m_fft), axis=1)
+    work[flat] = 0.0
+    return spec
 
 
 def _rail_at_seat(lat, phases: np.ndarray):
