@@ -314,3 +314,61 @@ def test_phase_spectra_in_one_reused_buffer_are_the_fresh_ones():
         reused = _phase_spectra(parts, int(b + b_lo), sample, m_fft, per_bay, work)
         assert np.array_equal(fresh, reused)
         assert not np.any(work)
+
+
+def _plain_blocks(track, force, dt, speed, x_start, seat):
+    """seat_force_blocks' overlap-add by bays written plainly: the same bays, blocks and
+    load grid, each bay's phase spectra in a fresh array, and its pad and sleeper forces
+    per unit rail force at each of its 32 grid positions from the public
+    ``sleeper_forces`` (the exact lattice at every block frequency, 0 Hz included)."""
+    from solver.track import seat_forces as sf
+
+    n, grid_per_bay = force.size, sf.GRID_PER_BAY
+    x = x_start + speed * dt * np.arange(n)
+    reach = min(sf.MAX_BAYS, track.static_seats()) * track.spacing
+    xc, step = seat * track.spacing, track.spacing / grid_per_bay
+    near = np.abs(x - xc) <= reach
+    lo = int(np.floor(max(x[near].min(), xc - reach) / step))
+    hi = max(int(np.ceil(min(x[near].max(), xc + reach) / step)), lo + 1)
+    idx = np.flatnonzero(near)
+    parts = sf._grid_shares(x[near] / step - lo, force[near], lo, hi, grid_per_bay)
+    b_lo, first, last = sf._bursts(parts, idx, n)
+    pre = int(np.ceil(sf.PRE_SHARE * sf.TAIL / dt))
+    longest = int(np.max(last - first + 1))
+    m_fft = int(2 ** np.ceil(np.log2(sf.BLOCK_GROWTH * (longest + pre + sf.TAIL / dt))))
+    freq = np.fft.rfftfreq(m_fft, dt)
+    outs = [np.zeros(n), np.zeros(n)]
+    for b in np.flatnonzero(last >= 0):
+        bay = int(b + b_lo)
+        w0 = int(first[b]) - pre
+        spec = sf._phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay)
+        x_load = step * (bay * grid_per_bay + np.arange(grid_per_bay))
+        unit = sleeper_forces(track, freq, x_load, seat)  # (nf, 32) each
+        blocks = [np.fft.irfft(np.sum(u * spec.T, axis=1), m_fft) for u in unit]
+        a, e = max(w0, 0), min(w0 + m_fft, n)
+        for out, block in zip(outs, blocks, strict=True):
+            out[a:e] += block[a - w0 : e - w0]
+    return outs
+
+
+@pytest.mark.parametrize("which", ["track", "slab"])
+def test_bay_blocks_are_the_plain_overlap_add(which, request):
+    """seat_force_blocks (each bay's amplitudes from one table of exponentials and two
+    inverses, one reused buffer for the shares, the multipliers' powers by products)
+    gives the forces of the same overlap-add written plainly (_plain_blocks: the
+    lattice's pad and sleeper forces at every grid position by sleeper_forces), to 1e-12 of the
+    peak: a wheel at 20 m/s over 3 bays, 5 kHz, on the hysteretic ballasted track and
+    the slab's coupled seats (measured: pad 5e-15, sleeper 2e-14 and 5e-14; the plain
+    path takes the rail at the seat from the receptances, the blocks from the sleeper
+    ratio or by reciprocity)."""
+    from solver.track.seat_forces import seat_force_blocks
+
+    trk = request.getfixturevalue(which)
+    dt, v, p0 = 2e-4, 20.0, 1e5
+    t = dt * np.arange(300)
+    force = p0 * (1.0 + 0.3 * np.exp(-(((t - 0.03) / 1e-3) ** 2)))
+    got = seat_force_blocks(trk, force, dt, v, -0.9, 1)[:2]
+    want = _plain_blocks(trk, force, dt, v, -0.9, 1)
+    for g, w in zip(got, want, strict=True):
+        assert np.abs(w).max() > 0.2 * p0
+        assert np.max(np.abs(g - w)) < 1e-12 * np.max(np.abs(w))

@@ -323,12 +323,12 @@ def seat_force_blocks(
     # bay's spectra, not boolean-mask copies of them)
     dyn, zero = slice(1, None), slice(0, 1)
     lat = track.lattice(freq[dyn])
-    # the Floquet amplitudes as (phases, J, nfd) and the multipliers' logarithms as
-    # (J, nfd): each bay's contraction over the phases then runs along contiguous
-    # frequencies (three times faster than over the (nfd, J, phases) layout)
+    # the Floquet amplitudes as (phases, J, nfd) and the multipliers as (J, nfd): each
+    # bay's contraction over the phases then runs along contiguous frequencies (three
+    # times faster than over the (nfd, J, phases) layout)
     coefs = [np.ascontiguousarray(r.transpose(2, 1, 0))
              for r in lat.bay_amplitudes(grid_per_bay)]  # fmt: skip
-    log_lam = np.ascontiguousarray(np.log(lat.lam).T)
+    lam = np.ascontiguousarray(lat.lam.T)
     static = seat_reactions(track, np.zeros(1), step * np.arange(lo, hi + 1), seat)[0]
     local = is_local(track)
     if local:
@@ -338,7 +338,9 @@ def seat_force_blocks(
         kp = track.layers.pad.complex_stiffness(omega) + 0j * omega
         mass_w2 = track.layers.sleeper_mass * omega**2
     base = None if transmission is None else transmission(omega)
-    powers: dict[int, np.ndarray] = {}  # the multipliers' powers, one per bay distance
+    # the multipliers' powers lambda^e, e = 0, 1, ... (one product more per bay
+    # distance; e ulps of round-off, as exp(e log lambda) has)
+    powers = [np.ones_like(lam)]
     work = np.zeros(grid_per_bay * m_fft)  # every bay's shares, written and cleared
     for b in np.flatnonzero(last >= 0):
         bay = int(b + b_lo)
@@ -347,7 +349,9 @@ def seat_force_blocks(
         m = seat - bay
         coef = coefs[0] if m >= 1 else coefs[1]
         e = m - 1 if m >= 1 else -m  # lambda^(m-1) or lambda^-m, (J, nfd)
-        power = powers[e] if e in powers else powers.setdefault(e, np.exp(e * log_lam))
+        while len(powers) <= e:
+            powers.append(powers[-1] * lam)
+        power = powers[e]
         pad_w = np.empty(freq.size, complex)
         waves = coef[0] * spec[0, dyn]  # sum_q r_jq U_q (faster than einsum's loop)
         for q in range(1, spec.shape[0]):
