@@ -356,11 +356,11 @@ def test_bay_blocks_are_the_plain_overlap_add(which, request):
     """seat_force_blocks (each bay's amplitudes from one table of exponentials and two
     inverses, one reused buffer for the shares, the multipliers' powers by products)
     gives the forces of the same overlap-add written plainly (_plain_blocks: the
-    lattice's pad and sleeper forces at every grid position by sleeper_forces), to 1e-12 of the
-    peak: a wheel at 20 m/s over 3 bays, 5 kHz, on the hysteretic ballasted track and
-    the slab's coupled seats (measured: pad 5e-15, sleeper 2e-14 and 5e-14; the plain
-    path takes the rail at the seat from the receptances, the blocks from the sleeper
-    ratio or by reciprocity)."""
+    lattice's pad and sleeper forces at every grid position by sleeper_forces), to
+    1e-12 of the peak: a wheel at 20 m/s over 3 bays, 5 kHz, on the hysteretic
+    ballasted track and the slab's coupled seats (measured: pad 5e-15, sleeper 2e-14
+    and 5e-14; the plain path takes the rail at the seat from the receptances, the
+    blocks from the sleeper ratio or by reciprocity)."""
     from solver.track.seat_forces import seat_force_blocks
 
     trk = request.getfixturevalue(which)
