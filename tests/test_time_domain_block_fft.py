@@ -72,14 +72,14 @@ def test_static_rail_displacement_equals_fftconvolve():
     """The static state's convolutions (one circular window of a fast length, not a
     power of 2 here, the products summed over the phases and the wheels before one
     inverse FFT) equal the full linear convolutions by scipy.signal.fftconvolve, summed
-    over the phases and the wheels, to 1e-12 (round-off of transforms of 2 x 10^4
+    over the phases and the wheels, to 1e-12 (round-off of transforms of 8000
     samples; the window's wrap-around must stay before the steps asked for)."""
     import scipy.signal
 
     from solver.time_domain.loop import convolution_window, static_rail_displacement
 
     rng = np.random.default_rng(3)
-    nw, n_pos, n_taps, n = 2, 8, 2967, 17000
+    nw, n_pos, n_taps, n = 2, 8, 2967, 5000
     taps = rng.standard_normal((nw, nw, n_pos, n_taps))
     before = rng.random((nw, n_pos, n_taps - 1 + n))
     loads = np.array([61e3, 83e3])

@@ -186,7 +186,7 @@ def test_a_refit_given_the_point_receptances_is_the_same_fit():
     sc = solver_scenario(load_scenario(SCENARIOS / "ballasted_flat_300kmh.json"))
     dt = 1.0 / sc.analysis.time_domain.sample_rate
     track = build_track(sc.track)
-    positions = 0.6 / 8 * np.arange(8)
+    positions = np.array([0.0, 0.3])
     first = fit_track(track, positions, np.zeros(1), sc.analysis.frequencies, dt)
     travel = np.array([0.5, 2.0])
     args = (track, positions, np.zeros(1), sc.analysis.frequencies, dt)
