@@ -392,8 +392,9 @@ def _passive_discrete(freq, exact, poles, dt, weight, floor=None):
     columns = DiscreteColumnFit(freq, exact, poles, dt, weight)  # triangularised once
     model = _discrete_columns(freq, exact, poles, dt, weight, floor=floor, columns=columns)
     big = PASSIVITY_WEIGHT * float(np.max(weight))
+    fractions = model.fractions(dense)  # every round's model has these poles
     for _ in range(PASSIVITY_ITERATIONS):
-        im = np.max(model(dense).imag, axis=1) / peak
+        im = np.max(model.from_fractions(fractions).imag, axis=1) / peak
         bad = im > PASSIVITY_TOLERANCE
         if not np.any(bad):
             break

@@ -117,8 +117,19 @@ class DiscreteModel:
 
     def __call__(self, frequency: np.ndarray) -> np.ndarray:
         """``H_d`` at ``z = exp(i 2 pi f dt)`` for ``frequency`` [Hz], (nf, n_resp)."""
+        return self.from_fractions(self.fractions(frequency))
+
+    def fractions(self, frequency: np.ndarray) -> np.ndarray:
+        """``1 / (z - E_k)`` at ``z = exp(i 2 pi f dt)`` for ``frequency`` [Hz], (nf, n):
+        the partial fractions :meth:`__call__` sums, the same for every model with these
+        poles and ``dt`` (:meth:`from_fractions` evaluates one from them)."""
         z = np.exp(2j * np.pi * np.asarray(frequency, dtype=float) * self.dt)
-        return self.constant[None, :] + (1.0 / (z[:, None] - self.z_poles[None, :])) @ self.residues
+        return 1.0 / (z[:, None] - self.z_poles[None, :])
+
+    def from_fractions(self, fractions: np.ndarray) -> np.ndarray:
+        """``H_d`` (nf, n_resp) [m/N] from :meth:`fractions` of a model with the same
+        poles and ``dt`` at the frequencies wanted."""
+        return self.constant[None, :] + fractions @ self.residues
 
     def nyquist(self) -> np.ndarray:
         """``H_d(-1)`` [m/N] of every response (real): the kernel's alternating sum."""

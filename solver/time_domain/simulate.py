@@ -226,9 +226,10 @@ def causal_kernels(
     local = LOCAL_TOLERANCE if causal or viscous else None
     args = (track, scenario, positions, dt, offsets.size**2 * positions.size)
     fit, n_taps, tail = _pole_fit(*args, leads, local, contact_compliance)
+    point = fit.exact  # the point receptances on the fit grid, for the refits
     if offsets.size > 1 and not multiport and fit.hysteretic:  # loss factors in the model
         multiport = True
-        fit, n_taps, tail = _pole_fit(*args, every_lead, None, contact_compliance)
+        fit, n_taps, tail = _pole_fit(*args, every_lead, None, contact_compliance, point)
     f_wave = min(0.5 / dt, WAVE_FREQUENCY)
     dx = shortest_wavelength(scenario.track.rail, f_wave) / POINTS_PER_WAVELENGTH
     n_near = int(np.ceil(NEAR_TIME / dt))
@@ -246,7 +247,7 @@ def causal_kernels(
         # the inverse-FFT transfers are not causal (band limitation of a transfer whose
         # waves are still strong at the Nyquist frequency): their poles from the fit too
         multiport = True
-        fit, n_taps, tail = _pole_fit(*args, every_lead, local, contact_compliance)
+        fit, n_taps, tail = _pole_fit(*args, every_lead, local, contact_compliance, point)
         family = family_of(fit, n_taps, True)
     passivity = None
     if multiport:
@@ -257,16 +258,18 @@ def causal_kernels(
 
 def _pole_fit(
     track: TrackModel, scenario: Scenario, positions: np.ndarray, dt: float, n_values: int,
-    leads: np.ndarray, local: float | None, floor: float,
+    leads: np.ndarray, local: float | None, floor: float, point: np.ndarray | None = None,
 ) -> tuple[TrackFit, int, float]:  # fmt: skip
     """The causal fit (:func:`~.causal_fit.fit_track`) of the point receptances at
     ``positions`` and the transfers ``leads`` [m] apart, refitted at speed with the
     transfers the moving kernels read; its kernel length [taps] and the envelope left
     there (:func:`kernel_length`, ``n_values`` kernels); refused when the fit or the
-    kernel's decay is beyond use."""
+    kernel's decay is beyond use. ``point``: the point receptances on the fit grid
+    (:attr:`~.causal_fit.TrackFit.exact` of an earlier fit of the same track, grid and
+    positions), evaluated once for every fit of them."""
     freq = scenario.analysis.frequencies
     fit = fit_track(track, positions, leads, freq, dt, local_tolerance=local,
-                    local_floor=floor)  # fmt: skip
+                    local_floor=floor, exact=point)  # fmt: skip
     if fit.error > FIT_LIMIT:
         raise ModelInputError(_fit_failure(fit))
     n_taps, tail = kernel_length(fit, n_values)

@@ -142,29 +142,41 @@ def relocate_poles(
     rows = []
     scale = 0.0
     # each response's rows [w phi, (w), -w h phi, -w h], real and imaginary parts
-    # apart, written into one buffer (the values of concatenating the parts), then
-    # column-normalised into a Fortran-ordered one for LAPACK's QR (dgeqrf: the
-    # factorisation np.linalg.qr makes, without its copies; issue 11)
+    # apart, column-normalised into a Fortran-ordered buffer for LAPACK's QR (dgeqrf:
+    # the factorisation np.linalg.qr makes, without its copies; issue 11). The left
+    # block [w phi, (w)] and its column norms depend on the weight alone: the responses
+    # sharing a weight column (fit_track's transfers share the first point's) reuse
+    # them; each column's norm is its own row-by-row sum, so the values (and the
+    # matrix LAPACK factors) are those of the whole matrix built anew (issue 15)
     n_col = offs + n + 1
-    a = np.empty((2 * nf, n_col))
+    left = np.empty((2 * nf, offs))
+    right = np.empty((2 * nf, n + 1))
+    left_f = np.empty((2 * nf, offs), order="F")
     a_f = np.empty((2 * nf, n_col), order="F")
     lwork = None
+    w_left = None
     for m in range(n_resp):
         w = weight[:, m][:, None]
+        if w_left is None or not np.array_equal(w, w_left):
+            w_left = w
+            _put(left, 0, w * phi)
+            if constant:
+                left[:nf, n], left[nf:, n] = w[:, 0], 0.0
+            left_norms = np.linalg.norm(left, axis=0)
+            left_norms[left_norms == 0.0] = 1.0
+            np.divide(left, left_norms, out=left_f)
         h = response[:, m][:, None]
-        _put(a, 0, w * phi)
-        if constant:
-            a[:nf, n], a[nf:, n] = w[:, 0], 0.0
         wh = -w * h
-        _put(a, offs, wh * phi)
-        _put(a, offs + n, wh)
-        norms = np.linalg.norm(a, axis=0)
+        _put(right, 0, wh * phi)
+        _put(right, n, wh)
+        norms = np.linalg.norm(right, axis=0)
         norms[norms == 0.0] = 1.0
-        np.divide(a, norms, out=a_f)
+        a_f[:, :offs] = left_f
+        np.divide(right, norms, out=a_f[:, offs:])
         if lwork is None:
             lwork = int(_geqrf(a_f, lwork=-1)[2][0])
-        r = np.triu(_geqrf(a_f, lwork=lwork, overwrite_a=1)[0][:n_col])
-        rows.append(r[offs:, offs:] * norms[offs:])
+        qr = _geqrf(a_f, lwork=lwork, overwrite_a=1)[0]
+        rows.append(np.triu(qr[offs:n_col, offs:]) * norms)
         scale += float(np.sum((weight[:, m] * np.abs(response[:, m])) ** 2))
     scale = np.sqrt(scale) / nf
     constraint = scale * np.concatenate([np.sum(phi.real, axis=0), [float(nf)]])
