@@ -140,6 +140,7 @@ class DiscreteSpringTrack:
         self.mass, self.spacing, self.k, self.c = mass, spacing, k, c
         self.supports = spacing * np.arange(-n_side, n_side + 1)
         self._cache = {}
+        self._systems = {}
 
     def _beam(self, frequency, distance):
         w = 2.0 * np.pi * np.asarray(frequency, dtype=float)
@@ -147,14 +148,25 @@ class DiscreteSpringTrack:
         d = 1e-4 * self.k / self.spacing - self.mass * w**2 + 0j
         return beam_receptance(d, self.ei, distance)
 
-    def _support_displacement(self, frequency, x_load):
-        key = (frequency.size, float(frequency[0]), float(frequency[-1]), float(x_load))
-        if key not in self._cache:
+    def _system(self, frequency):
+        """The supports' reaction system ``I + A K`` (nf, N, N) and ``K`` (nf,) of a frequency
+        grid, built once per grid: ``A`` the beam between supports, a function of
+        ``|gap|`` alone, evaluated once per distinct gap (the values it has in the full
+        N x N matrix, element by element)."""
+        key = frequency.tobytes()
+        if key not in self._systems:
             w = 2.0 * np.pi * frequency
             ks = self.k + 1j * w * self.c  # (nf,)
             gap = self.supports[:, None] - self.supports[None, :]
-            a = self._beam(frequency, gap.ravel()).reshape(-1, gap.shape[0], gap.shape[1])
-            system = np.eye(gap.shape[0])[None] + a * ks[:, None, None]
+            distinct, index = np.unique(np.abs(gap), return_inverse=True)
+            a = self._beam(frequency, distinct)[:, index.reshape(gap.shape)]
+            self._systems = {key: (np.eye(gap.shape[0])[None] + a * ks[:, None, None], ks)}
+        return self._systems[key]
+
+    def _support_displacement(self, frequency, x_load):
+        key = (frequency.size, float(frequency[0]), float(frequency[-1]), float(x_load))
+        if key not in self._cache:
+            system, ks = self._system(frequency)
             rhs = self._beam(frequency, self.supports - x_load)
             self._cache = {key: (np.linalg.solve(system, rhs[..., None])[..., 0], ks)}
         return self._cache[key]

@@ -69,9 +69,11 @@ def test_norm_result_carries_the_roughness_used(runs):
     assert np.max(np.abs(point)) == pytest.approx(20e-6, rel=1e-3)
 
 
-@pytest.mark.slow(cpu_s=7.2)
-def test_frequency_domain_contact_filter_lowers_the_force_by_the_filter():
-    plain = run(_scenario("hertz", roughness=True)).get("contact_force.third_octave")
+@reads_runs
+@pytest.mark.slow(cpu_s=3.6)
+def test_frequency_domain_contact_filter_lowers_the_force_by_the_filter(runs):
+    # without the filter: the module's Hertz run, the same scenario (_scenario("hertz"))
+    plain = runs["hertz"].get("contact_force.third_octave")
     filt_run = run(_scenario("hertz", contact_filter=True))
     filt = filt_run.get("contact_force.third_octave")
     a = filt_run.summary["contact_filter_semi_axis_m"]
