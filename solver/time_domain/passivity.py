@@ -325,6 +325,7 @@ def enforce(
     points: list[np.ndarray] = [np.zeros(0, dtype=int) for _ in range(n_pos)]
     rounds, feasible = 0, True
     phi_dense = None
+    cost_rows: tuple[np.ndarray, np.ndarray] | None = None  # the cost's basis, every position's
     factors: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     while float(lam.max()) > tol and rounds < iterations and feasible:
         if phi_dense is None:
@@ -339,8 +340,9 @@ def enforce(
                 # fit's points and above the band, where a correction must not grow
                 # unseen), weighted as the fit is (interpolated onto the dense grid)
                 w_dense = np.interp(dense, fit_frequency, fit_weight[:, p])
-                factors[p] = _cost_factor(np.concatenate([phi_fit, phi_dense]),
-                                          np.concatenate([fit_weight[:, p], w_dense]))  # fmt: skip
+                if cost_rows is None:
+                    cost_rows = _cost_rows(np.concatenate([phi_fit, phi_dense]))
+                factors[p] = _cost_factor(*cost_rows, np.concatenate([fit_weight[:, p], w_dense]))
             points[p] = np.union1d(points[p], new)
             at = points[p]
             coef = _round(h_dense[at, :, :, p], phi_dense[at], dense[at], lead_index, count,
@@ -364,10 +366,19 @@ def enforce(
     return taps, report
 
 
-def _cost_factor(phi: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _cost_rows(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The basis ``Phi`` (nf, n) of :func:`_cost_factor` and ``|Phi|^2`` entry by entry:
+    the same for every kernel position (only the weights differ), built once."""
+    return phi, phi.real**2 + phi.imag**2
+
+
+def _cost_factor(
+    phi: np.ndarray, phi_abs2: np.ndarray, weight: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The triangle ``R`` and column scales ``c`` of the weighted basis ``W Phi`` (real
-    and imaginary rows): the cost ``|W Phi x|^2 = |R (x c)|^2``; a ridge of
-    ``RIDGE`` of its largest entry keeps nearly collinear poles' directions bounded.
+    and imaginary rows; ``phi_abs2`` its ``|Phi|^2``, :func:`_cost_rows`): the cost
+    ``|W Phi x|^2 = |R (x c)|^2``; a ridge of ``RIDGE`` of its largest entry keeps
+    nearly collinear poles' directions bounded.
 
     ``R`` is the triangle of ``[W Phi / c; RIDGE I]`` by a tall-skinny QR (Demmel et al.,
     Communication-optimal parallel and sequential QR and LU factorizations, SIAM J. Sci.
@@ -375,7 +386,7 @@ def _cost_factor(phi: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, np.nd
     stacked triangles (as backward stable as one QR of the whole, which on the dense
     grid's 2.6e5 rows runs at the speed of memory)."""
     n = phi.shape[1]
-    scale = np.sqrt(np.einsum("fn,f->n", phi.real**2 + phi.imag**2, weight**2))
+    scale = np.sqrt(np.einsum("fn,f->n", phi_abs2, weight**2))
     scale[scale == 0.0] = 1.0
     tri = []
     for i in range(0, phi.shape[0], COST_BLOCK):
