@@ -309,7 +309,8 @@ def enforce(
     count = np.bincount(lead_index.ravel(), minlength=n_lead).astype(float)
     margin, tol = MARGIN * peak, TOLERANCE * peak
     dense, n_fft = dense_frequencies(n_taps, dt)
-    h_dense = kernel_transform(taps, dense, dt, n_fft)  # (nf, nw, nw, P)
+    transform = _shared_transform(taps, lead_index, dense, dt, n_fft)
+    h_dense = transform(taps)  # (nf, nw, nw, P)
     lam_all = _violation(h_dense, dense, dt, margin)
     sin = np.sin(2.0 * np.pi * dense * dt)
     sin[(np.abs(sin) < 1e-12) | (dense < f_low)] = 0.0
@@ -353,7 +354,7 @@ def enforce(
             total[p] += coef
             delta = correction_taps(coef.T, poles, dt, n_taps)  # (L, n_lead)
             taps[:, :, p, :] += delta.T[lead_index]
-        h_dense = kernel_transform(taps, dense, dt, n_fft)
+        h_dense = transform(taps)
         lam_all = _violation(h_dense, dense, dt, margin)
         lam = lam_all * above[:, None]
     change = np.abs(np.einsum("fn,pln->fpl", phi_fit[in_band], total))
@@ -364,6 +365,27 @@ def enforce(
         low=float(max(lam_all[~above].max(initial=0.0), 0.0)) / peak, f_low=f_low,
     )  # fmt: skip
     return taps, report
+
+
+def _shared_transform(taps: np.ndarray, lead_index: np.ndarray, dense: np.ndarray, dt: float,
+                      n_fft: int):  # fmt: skip
+    """:func:`kernel_transform` on the dense grid of kernels ``taps`` (nw, nw, P, L) whose
+    wheel pairs of one lead (``lead_index``) hold the same kernel, as :func:`enforce`
+    keeps them (it adds one correction per lead): each lead's kernel transformed once
+    (the transform is row by row) and read by all its pairs; the whole matrix when the
+    pairs of a lead differ."""
+    nw, n_pos, n_taps = taps.shape[0], taps.shape[2], taps.shape[3]
+    flat = lead_index.ravel()
+    first = np.array([np.flatnonzero(flat == lead)[0] for lead in range(int(flat.max()) + 1)])
+    rows = taps.reshape(nw * nw, n_pos, n_taps)
+    if not all(np.array_equal(rows[k], rows[first[flat[k]]]) for k in range(flat.size)):
+        return lambda t: kernel_transform(t, dense, dt, n_fft)
+
+    def transform(t: np.ndarray) -> np.ndarray:
+        own = t.reshape(nw * nw, n_pos, n_taps)[first][:, None]  # (n_lead, 1, P, L)
+        return kernel_transform(own, dense, dt, n_fft)[:, lead_index, 0, :]
+
+    return transform
 
 
 def _cost_rows(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
