@@ -32,16 +32,16 @@ import time
 from datetime import datetime
 from typing import TYPE_CHECKING, Any
 
-from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Histogram, generate_latest
-from prometheus_client.core import GaugeMetricFamily, SummaryMetricFamily
 from sqlalchemy import func, select
 
 from app.config import Settings
 from app.db import STATUSES, Job, session_scope
 from app.queue import JobQueue
 
-if TYPE_CHECKING:  # the worker and beat import this module for its logging: not FastAPI
+if TYPE_CHECKING:  # the worker and beat import this module for its logging: not FastAPI,
+    # nor prometheus-client (~0.1 s of CPU at each start), imported where metrics are made
     from fastapi import FastAPI
+    from prometheus_client import CollectorRegistry, Histogram
     from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 log = logging.getLogger(__name__)
@@ -160,6 +160,8 @@ class ServiceCollector:
                 return
 
     def collect(self):
+        from prometheus_client.core import GaugeMetricFamily, SummaryMetricFamily
+
         jobs = GaugeMetricFamily(
             "railvib_jobs", "Jobs in the database by status", labels=["status"]
         )
@@ -236,6 +238,8 @@ class RequestMetrics:
 def instrument(app: FastAPI) -> CollectorRegistry:
     """Add the latency middleware to ``app`` and its registry to ``app.state.metrics``
     (served by ``app.routes.metrics``); the app's settings and queue must be set."""
+    from prometheus_client import CollectorRegistry, Histogram
+
     registry = CollectorRegistry()
     latency = Histogram(
         "railvib_http_request_duration_seconds",
@@ -252,4 +256,6 @@ def instrument(app: FastAPI) -> CollectorRegistry:
 
 def exposition(registry: CollectorRegistry) -> tuple[bytes, str]:
     """The registry in the Prometheus text format, and its media type."""
+    from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
+
     return generate_latest(registry), CONTENT_TYPE_LATEST

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from app.sweep_spec import SpecError, parse_path
-from app.units import ureg
+from app.units import registry
 
 PERCENTILES = (5.0, 50.0, 95.0)
 PARAMETERS = {
@@ -56,7 +56,7 @@ def _read(value: Any, field: str) -> tuple[float, Any]:
         if len(value) > 100:
             raise SpecError([(field, "at most 100 characters")])
         try:
-            q = ureg.Quantity(value.strip())
+            q = registry().Quantity(value.strip())
         except Exception:
             raise SpecError([(field, f"cannot read {value!r} as a quantity")]) from None
         if not hasattr(q, "units"):
@@ -103,7 +103,7 @@ def parse_distribution(path: str, spec: Any) -> tuple[str, dict[str, float], str
             )
         elif u is not None:
             try:
-                value = float(ureg.Quantity(value, u).to(unit).magnitude)
+                value = float(registry().Quantity(value, u).to(unit).magnitude)
             except Exception:
                 raise SpecError(
                     [(f"{where}.{name}", f"has units {u} that do not convert to {unit}")]

@@ -79,5 +79,6 @@ def make_celery(settings: Settings | None = None) -> Celery:
 
 celery_app = make_celery()
 celery_hooks()  # JSON logs, the job id on every line of a task
-
-import worker.consumer  # noqa: E402, F401  (connects the worker heartbeat signals)
+# the worker's heartbeat signals (worker.consumer) are connected by the worker alone
+# (worker.queue.CeleryQueue.consume, worker.tasks): beat and the API's publisher do not
+# import it, nor the job execution and numpy behind it (~0.2 s of CPU at each start)

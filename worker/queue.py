@@ -69,6 +69,7 @@ class CeleryQueue:
         (SIGTERM: warm shutdown). Started as ``celery worker`` starts it (``app.Worker``)
         without Celery's command line, whose import (click, its REPL, the amqp
         commands) cost ~0.27 s of CPU at every worker start."""
+        import worker.consumer  # noqa: F401  (connects the worker heartbeat signals)
         from worker.celery_app import celery_app  # the app the tasks are registered on
 
         celery_app.Worker(**worker_options(self.settings)).start()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import worker.consumer  # noqa: F401  (the worker heartbeat signals, in every worker)
 from worker.celery_app import TASK_NAME, celery_app
 from worker.execution import execute
 
