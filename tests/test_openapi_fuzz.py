@@ -39,14 +39,21 @@ _SETTINGS = Settings(
     data_dir=Path(tempfile.mkdtemp(prefix="railvib-fuzz-")),
     limits=TenantLimits(rate_per_s=1e6, rate_burst=10**6),
 )
-migrate(_SETTINGS.sqlalchemy_url)
-with session_scope(_SETTINGS.sqlalchemy_url) as _db:  # a worker is up: /health may be 200
-    beat(db=_db, token="fuzz-worker", hostname="fuzz", pid=1, started_at=utcnow())
 _app = create_app(_SETTINGS, sweep=False, queue=MemoryQueue())
 schema = schemathesis.openapi.from_asgi("/openapi.json", _app)
 if EXAMPLES < 200:  # the short run: explicit examples and random generation only
     schema.config.phases.update(phases=["examples", "fuzzing"])
 ACCEPTED: list[str] = []
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _database():
+    """The database of the app, made when the module's first test runs: every xdist
+    worker collects this module (importing it builds the schema), one runs it, and
+    only that one migrates a database (Alembic's import and five migrations)."""
+    migrate(_SETTINGS.sqlalchemy_url)
+    with session_scope(_SETTINGS.sqlalchemy_url) as db:  # a worker is up: /health may be 200
+        beat(db=db, token="fuzz-worker", hostname="fuzz", pid=1, started_at=utcnow())
 
 
 @schema.parametrize()
