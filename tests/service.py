@@ -90,15 +90,18 @@ class Service:
             start_new_session=True,
         )
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"service exited: {self.read_log()[-3000:]}")
-            try:
-                if httpx.get(f"{self.url}/health", timeout=2).status_code == 200:
-                    return self
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.3)
+        # one client for all the polls: each ``httpx.get`` builds a client and its SSL
+        # context (~28 ms of CPU), ~15 of them in a start of 5 s
+        with httpx.Client(timeout=2) as client:
+            while time.monotonic() < deadline:
+                if self.proc.poll() is not None:
+                    raise RuntimeError(f"service exited: {self.read_log()[-3000:]}")
+                try:
+                    if client.get(f"{self.url}/health").status_code == 200:
+                        return self
+                except httpx.HTTPError:
+                    pass
+                time.sleep(0.3)
         raise RuntimeError(f"service not healthy in {timeout} s: {self.read_log()[-3000:]}")
 
     def hold(self) -> None:
