@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from contextlib import contextmanager
+from functools import cache
 from pathlib import Path
 
 import httpx
@@ -37,6 +38,14 @@ def light_scenario(seed: int | None = None) -> dict:
     if seed is not None:
         doc["excitation"]["random_seed"] = seed
     return doc
+
+
+@cache
+def ssl_context():
+    """httpx's default SSL context (certifi's bundle), made once per process: a client
+    makes its own otherwise, 28 ms of CPU each (the services are plain HTTP, but httpx
+    builds the context whatever the URL), 1 ms with this one."""
+    return httpx.create_ssl_context()
 
 
 def free_port() -> int:
@@ -92,7 +101,7 @@ class Service:
         deadline = time.monotonic() + timeout
         # one client for all the polls: each ``httpx.get`` builds a client and its SSL
         # context (~28 ms of CPU), ~15 of them in a start of 5 s
-        with httpx.Client(timeout=2) as client:
+        with httpx.Client(timeout=2, verify=ssl_context()) as client:
             while time.monotonic() < deadline:
                 if self.proc.poll() is not None:
                     raise RuntimeError(f"service exited: {self.read_log()[-3000:]}")
@@ -136,7 +145,7 @@ class Service:
         self.log.close()
 
     def client(self) -> httpx.Client:
-        return httpx.Client(base_url=self.url, timeout=30)
+        return httpx.Client(base_url=self.url, timeout=30, verify=ssl_context())
 
 
 #: polls of :func:`wait_for`: the first after FIRST_POLL_S, each next one GROWTH times later,
