@@ -71,9 +71,21 @@ SUMMARY = {
 
 
 @pytest.fixture(scope="module")
-def job():
+def settings(tmp_path_factory):
+    """The module's own database and figure cache: the default data directory is shared
+    by the suite's xdist processes (their tests' jobs would appear in its metrics).
+    Figures drawn in the API's threads (plot_workers 0): each request draws the figure
+    it asks for; the pool of processes and its drawing of a job's other series are
+    tests/test_figure_pool.py's (two spawned processes importing matplotlib, and ~12
+    figures no test here reads, ~5 s of CPU)."""
+    data_dir = tmp_path_factory.mktemp("results-formats")
+    return get_settings().model_copy(update={"plot_workers": 0, "data_dir": data_dir})
+
+
+@pytest.fixture(scope="module")
+def job(settings):
     """(client, job id, the series as stored) of a succeeded job."""
-    migrate()
+    migrate(settings.sqlalchemy_url)
     scenario = load_si("tram_slab_soft_ground")
     scenario["assessment"] = {
         "receivers": ["ground_8m"],
@@ -82,18 +94,13 @@ def job():
         ],
     }
     parts = [series_parts(s) for s in _series()]
-    with session_scope() as db:
+    with session_scope(settings.sqlalchemy_url) as db:
         row = create_job(db=db, scenario_si=scenario)
         write_result(
             db=db, job=row, summary=SUMMARY, series=parts, solver_version="0.1.0",
             solver_seconds=1.25, warnings=["a test warning"],
         )  # fmt: skip
         job_id = row.id
-    # figures drawn in the API's threads (plot_workers 0): each request draws the figure
-    # it asks for; the pool of processes and its drawing of a job's other series are
-    # tests/test_figure_pool.py's (two spawned processes importing matplotlib, and ~12
-    # figures no test here reads, ~5 s of CPU)
-    settings = get_settings().model_copy(update={"plot_workers": 0})
     with TestClient(create_app(settings, sweep=False)) as client:
         yield client, job_id, parts
 
@@ -218,14 +225,14 @@ def test_plot_endpoints_return_images_of_the_stated_size(job, name, fmt):
         assert b"<path" in r.content
 
 
-def test_summary_figure_is_one_a4_page_and_cached(job, tmp_path):
+def test_summary_figure_is_one_a4_page_and_cached(job, settings):
     from app.plot_cache import cache_dir
 
     client, job_id, _ = job
     size = {"width": 620, "height": 877}
     first = client.get(f"/v1/jobs/{job_id}/plots/summary.png", params=size)
     assert first.status_code == 200 and _png_size(first.content) == (620, 877)
-    cached = list((cache_dir(get_settings()) / job_id).glob("*.620x877.summary.png"))
+    cached = list((cache_dir(settings) / job_id).glob("*.620x877.summary.png"))
     assert len(cached) == 1
     again = client.get(f"/v1/jobs/{job_id}/plots/summary.png", params=size)
     assert again.content == first.content
@@ -233,7 +240,7 @@ def test_summary_figure_is_one_a4_page_and_cached(job, tmp_path):
     assert listing["names"][0] == "summary" and "track.receptance" in listing["names"]
 
 
-def test_plot_errors_are_problems_not_500(job):
+def test_plot_errors_are_problems_not_500(job, settings):
     client, job_id, _ = job
     assert client.get(f"/v1/jobs/{job_id}/plots/nope.png").status_code == 404
     assert client.get(f"/v1/jobs/{job_id}/plots/track.receptance.gif").status_code == 404
@@ -242,7 +249,7 @@ def test_plot_errors_are_problems_not_500(job):
     )
     r = client.get(f"/v1/jobs/{job_id}/plots/track.receptance.png", params={"width": 10})
     assert r.status_code == 422
-    with session_scope() as db:
+    with session_scope(settings.sqlalchemy_url) as db:
         queued = create_job(db=db, scenario_si=load_si("tram_slab_soft_ground")).id
     assert client.get(f"/v1/jobs/{queued}/plots/summary.png").status_code == 409
     assert client.get(f"/v1/jobs/{queued}/result", params={"format": "hdf5"}).status_code == 409
@@ -373,11 +380,11 @@ def test_railvib_plot_writes_every_series_and_the_summary(tmp_path):
     assert main(["plot", str(tmp_path / "bad.json"), "-o", str(out)]) == 2
 
 
-def test_deleting_a_job_drops_its_cached_figures(job):
+def test_deleting_a_job_drops_its_cached_figures(job, settings):
     from app.plot_cache import cache_dir
 
     client, _, _ = job
-    with session_scope() as db:
+    with session_scope(settings.sqlalchemy_url) as db:
         row = create_job(db=db, scenario_si=load_si("tram_slab_soft_ground"))
         write_result(
             db=db, job=row, summary={}, series=[series_parts(_series()[0])],
@@ -385,7 +392,7 @@ def test_deleting_a_job_drops_its_cached_figures(job):
         )  # fmt: skip
         job_id = row.id
     assert client.get(f"/v1/jobs/{job_id}/plots/track.receptance.png").status_code == 200
-    assert (cache_dir(get_settings()) / job_id).is_dir()
+    assert (cache_dir(settings) / job_id).is_dir()
     assert client.delete(f"/v1/jobs/{job_id}").status_code == 204
-    assert not (cache_dir(get_settings()) / job_id).exists()
+    assert not (cache_dir(settings) / job_id).exists()
     assert client.get(f"/v1/jobs/{job_id}/plots/track.receptance.png").status_code == 404
