@@ -101,15 +101,6 @@ def make_state(influence, profile, line, offset, lines, x0, dx_line, position, b
     )
 
 
-def empty_state() -> tuple:
-    """A state tuple of the right types for loops that do not use NORM."""
-    z1, z2 = np.zeros(1), np.zeros((1, 1))
-    i1, i2 = np.zeros(1, np.int64), np.zeros((1, 1), np.int64)
-    z3 = np.zeros((1, 1, 1))
-    return (z2, z1, i1, z1, z2, np.zeros(2), z2, i1, i2, i2, z3, i2, i2, i2,
-            np.zeros((1, WORK_ROWS, 1)))  # fmt: skip
-
-
 #: LLVM may reorder sums (vectorised dot products) and fuse multiply-adds; no
 #: assumption on NaN or infinities (the solver's tolerances are 1e-12 relative)
 _FAST = {"reassoc", "contract"}
@@ -248,7 +239,7 @@ def _solve(a, h, act, where, inv, counts, target, c, force_out, work):
     big_f, delta = 0.0, target
     for _ in range(MAX_CORRECTIONS):
         if m == 0:
-            k = 0
+            k = m  # 0 (m == 0): not the literal 0, which types _add apart (~0.9 s cold)
             for e in range(n):
                 if h[e] < h[k]:
                     k = e

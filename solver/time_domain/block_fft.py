@@ -60,12 +60,14 @@ def fft_plan(n: int) -> FftPlan:
 
 
 @numba.njit(cache=True, nogil=True)
-def _cfft(re, im, plan, inverse):
-    """In-place complex FFT of length ``n`` of ``re + i im`` (unscaled; ``inverse``
-    conjugates the twiddles). The two first stages have the twiddles 1 and -i (i for
-    the inverse) and no products; later stages run over contiguous halves."""
+def _cfft(re, im, plan, sign):
+    """In-place complex FFT of length ``n`` of ``re + i im`` (unscaled; ``sign`` 1.0 the
+    forward transform, -1.0 the inverse, with the conjugate twiddles). The two first
+    stages have the twiddles 1 and -i (i for the inverse) and no products; later stages
+    run over contiguous halves. (``sign`` a float, not a bool: a bool argument is typed
+    as a literal, and each direction would be compiled apart, ~2.3 s of CPU each.)"""
     rev, tw_re = plan.rev, plan.tw_re
-    tw_im = plan.tw_im_inv if inverse else plan.tw_im
+    tw_im = plan.tw_im_inv if sign < 0.0 else plan.tw_im
     n = re.size
     for i in range(n):
         j = rev[i]
@@ -79,7 +81,6 @@ def _cfft(re, im, plan, inverse):
         re[a] += tr
         im[a] += ti
     if n >= 4:
-        sign = -1.0 if inverse else 1.0
         for a in range(0, n, 4):
             tr, ti = re[a + 2], im[a + 2]
             re[a + 2] = re[a] - tr
@@ -124,7 +125,7 @@ def rfft_padded(x, plan, out_re, out_im, work_re, work_im):
     for k in range(half, n):
         work_re[k] = 0.0
         work_im[k] = 0.0
-    _cfft(work_re, work_im, plan, False)
+    _cfft(work_re, work_im, plan, 1.0)
     w_re, w_im = plan.w_re, plan.w_im
     # k = 0 and k = n: Z[0] with itself, X[0] = Re Z + Im Z, X[n] = Re Z - Im Z
     out_re[0] = work_re[0] + work_im[0]
@@ -158,7 +159,7 @@ def irfft_second_half(spec_re, spec_im, plan, out, work_re, work_im):
         oi = di * w_re[k] - dr * w_im[k]
         work_re[k] = er - oi  # E + i O
         work_im[k] = ei + orr
-    _cfft(work_re, work_im, plan, True)
+    _cfft(work_re, work_im, plan, -1.0)
     scale = 1.0 / n
     m = out.size
     h = n // 2

@@ -28,13 +28,15 @@ split between the two nearest positions (linear interpolation in position).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.extending import overload
 
-from solver.contact_norm.stepping import empty_state, norm_contact
+from solver.contact_norm.stepping import norm_contact
 from solver.time_domain.block_fft import FftPlan, fft_plan, irfft_second_half, rfft_padded
 
 HERTZ = 0
@@ -73,8 +75,9 @@ class Problem:
     linear_stiffness: float
     static_loads: np.ndarray
     delta0: np.ndarray
-    #: the NORM contact law's arrays (``NormState.as_tuple()``) when ``contact`` is NORM
-    norm: tuple = field(default_factory=empty_state)
+    #: the NORM contact law's arrays (``NormState.as_tuple()``) when ``contact`` is NORM,
+    #: else None (then no NORM code is compiled: :func:`_contact_force`)
+    norm: tuple | None = None
 
     @property
     def n_steps(self) -> int:
@@ -130,7 +133,7 @@ class ContactLaw(NamedTuple):
     """``cw`` the wheels' current-step compliance (nw, nw) [m/N]; ``contact`` HERTZ,
     LINEAR or NORM; Hertz constant ``c_h`` [N/m^1.5], linear stiffness ``k_lin`` [N/m],
     static loads ``p0`` [N] and compressions ``delta0`` [m] (nw,); ``norm`` the NORM grid
-    state (solver.contact_norm.stepping)."""
+    state (solver.contact_norm.stepping), None for Hertz or linear."""
 
     cw: np.ndarray
     contact: int
@@ -138,7 +141,7 @@ class ContactLaw(NamedTuple):
     k_lin: float
     p0: np.ndarray
     delta0: np.ndarray
-    norm: tuple
+    norm: tuple | None
 
 
 class State(NamedTuple):
@@ -194,6 +197,37 @@ def _solve_contact(a, c, p0, contact, c_h, k_lin, delta0):
         if abs(step) * 2.0 * s <= tol:
             return c_h * s * s * s - p0, 0
     return c_h * s * s * s - p0, 1
+
+
+def _contact_force(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0):
+    """Dynamic force [N] of wheel ``i`` at step ``n`` for ``delta = a - c F_dyn`` and a
+    failure flag: NORM's contact grid (``norm`` its state tuple; the law gives the total
+    force) or, with ``norm`` None, Hertz or linear (:func:`_solve_contact`).
+
+    The law is chosen by ``norm``'s type when :func:`run_steps` is compiled (the
+    overload below), not at run time: a Hertz or linear run compiles no NORM code
+    (its kernels, ~5.5 s of CPU cold, and their machine code again inside every
+    caller)."""
+    if norm is None:
+        return _solve_contact(a, c, p0, contact, c_h, k_lin, delta0)
+    fi, fail = norm_contact(norm, i, n, a + c * p0, c)
+    return fi - p0, fail
+
+
+@overload(_contact_force, jit_options={"nogil": True})
+def _contact_force_compiled(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0):
+    if isinstance(norm, types.NoneType):
+
+        def hertz_or_linear(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0):
+            return _solve_contact(a, c, p0, contact, c_h, k_lin, delta0)
+
+        return hertz_or_linear
+
+    def on_grid(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0):
+        fi, fail = norm_contact(norm, i, n, a + c * p0, c)
+        return fi - p0, fail
+
+    return on_grid
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -297,11 +331,8 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
                 for j in range(nw):
                     if j != i:
                         a -= cmat[i, j] * f[j]
-                if contact == NORM:  # the contact grid's law gives the total force
-                    fi, fail = norm_contact(norm, i, n, a + cmat[i, i] * p0[i], cmat[i, i])
-                    fi -= p0[i]
-                else:
-                    fi, fail = _solve_contact(a, cmat[i, i], p0[i], contact, c_h, k_lin, delta0[i])
+                fi, fail = _contact_force(norm, i, n, a, cmat[i, i], p0[i], contact, c_h,
+                                          k_lin, delta0[i])  # fmt: skip
                 failures += fail
                 change = max(change, abs(fi - f[i]))
                 f[i] = fi
@@ -448,8 +479,15 @@ def run_blocks(c_first, c_last, n_steps, delay: Delay, hist, u_block, ahead, ker
         start = c * b
         stop = min(start + b, n_steps)
         slot = c % n_part
-        ring_re[:, :, slot] = known_re
-        ring_im[:, :, slot] = known_im
+        # ring[:, :, slot] = known, element by element: the slice assignment's shape
+        # check would compile numba's formatted error message (~3.6 s of CPU cold)
+        for j in range(nw):
+            for p in range(n_ph):
+                r_re, r_im = ring_re[j, p, slot], ring_im[j, p, slot]
+                k_re, k_im = known_re[j, p], known_im[j, p]
+                for f in range(b + 1):
+                    r_re[f] = k_re[f]
+                    r_im[f] = k_im[f]
         delay_line_sum(delay, c)
         for i in range(nw):
             irfft_second_half(delay.acc_re[i], delay.acc_im[i], plan, hist[i], work[0], work[1])
