@@ -169,12 +169,9 @@ class Lattice:
         k = (self.spacing / n) * np.arange(n + 1)
         table = np.exp(-self.rail.decay[:, :, None] * k[None, None, :])  # (nf, Jr, n + 1)
         e_plus, e_minus = table[:, :, n:0:-1], table[:, :, :n]
-        rho = self.rho[:, :, None]
-        lam = self.lam[:, None, :]
-        u = rho / (lam - rho)
-        v = rho / (1.0 - rho * lam)
-        inv_sum = np.linalg.inv(v - u)[:, :, :nr]  # (nf, J, Jr)
-        inv_diff = np.linalg.inv(u + v)[:, :, :nr]
+        sum_matrix, diff_matrix = self._system()
+        inv_sum = np.linalg.inv(sum_matrix)[:, :, :nr]  # (nf, J, Jr)
+        inv_diff = np.linalg.inv(diff_matrix)[:, :, :nr]
         p, q = 0.5 * (inv_sum - inv_diff), 0.5 * (inv_sum + inv_diff)
         return p @ e_plus + q @ e_minus, q @ e_plus + p @ e_minus
 
@@ -186,13 +183,20 @@ class Lattice:
         e_minus = np.zeros_like(e_plus)
         e_plus[:, :nr] = rail_plus
         e_minus[:, :nr] = rail_minus
+        sum_matrix, diff_matrix = self._system()
+        total = np.linalg.solve(sum_matrix, e_plus + e_minus)  # (3), sum of the two rows
+        diff = np.linalg.solve(diff_matrix, e_minus - e_plus)  # (3), second minus first
+        return 0.5 * (total + diff), 0.5 * (total - diff)
+
+    def _system(self) -> tuple[np.ndarray, np.ndarray]:
+        """The two J x J matrices of (3), (nf, J, J) [-]: ``A = V - U`` (the sum of its
+        two rows) and ``B = U + V`` (second minus first), ``U = rho / (lambda - rho)``,
+        ``V = rho / (1 - rho lambda)``."""
         rho = self.rho[:, :, None]
         lam = self.lam[:, None, :]
         u = rho / (lam - rho)
         v = rho / (1.0 - rho * lam)
-        total = np.linalg.solve(v - u, e_plus + e_minus)  # (3), sum of the two rows
-        diff = np.linalg.solve(u + v, e_minus - e_plus)  # (3), second minus first
-        return 0.5 * (total + diff), 0.5 * (total - diff)
+        return v - u, u + v
 
     def rail_responses(
         self,
