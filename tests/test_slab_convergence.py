@@ -272,6 +272,57 @@ def test_the_coarse_level_takes_its_overlaps_and_receiver_transforms_from_the_fi
     assert wide._overlaps is None
 
 
+def test_the_coarse_level_takes_the_check_frequencies_radial_weights_from_the_finer(
+    monkeypatch,
+):
+    """A node's radial weight c_l(f) depends on its panel alone, so the coarse level of a
+    nested pair takes the weights of the check frequencies, for its mobilities and for its
+    receivers, from the refined level (their first columns: RadialWeights.nested) instead
+    of evaluating them again, and a later grid holding some of them (the internal grid's
+    receivers) evaluates only the others. Each row is evaluated on its own, so the rows
+    taken are the coarse level's own (bitwise with numpy; 1e-14 allows another build's
+    vectorised loops)."""
+    from solver.slab_ground import mobility
+    from solver.slab_ground.slab import SlabGround
+
+    d = Discretisation()
+    coarse = SlabGround(SMALL, Ground(SOFT), 60.0, d)
+    fine = SlabGround(SMALL, Ground(SOFT), 60.0, convergence.refined(d))
+    off = np.array([[8.0, 3.0], [-2.0, 6.5]])
+    f = np.array([10.0, 25.0, 40.0])
+    fine.mobilities(f)
+    quad_fine, _ = fine._receiver_transforms(off)
+    fine._receiver_weights_at(quad_fine, 0.0)(f)
+    fine.lend_receivers(coarse)
+    fine.lend_weights(coarse)
+    evaluated: list[int] = []
+    real = mobility.RadialQuadrature.weights
+
+    def counted(self, kernel, frequency, depth=0.0):
+        evaluated.append(np.size(frequency))
+        return real(self, kernel, frequency, depth)
+
+    monkeypatch.setattr(mobility.RadialQuadrature, "weights", counted)
+    main = coarse._weights(f)
+    quad, _ = coarse._receiver_transforms(off)
+    receivers = coarse._receiver_weights_at(quad, 0.0)
+    lent = receivers(f)
+    assert evaluated == []
+    grid = np.array([0.0, 10.0, 17.5, 25.0, 40.0, 55.0])
+    on_grid = receivers(grid)
+    assert evaluated == [3]  # 0, 17.5 and 55 Hz only
+    monkeypatch.undo()
+    own = SlabGround(SMALL, Ground(SOFT), 60.0, d)
+    quad_own, _ = own._receiver_transforms(off)
+    for mine, reference in (
+        (main, own.quadrature.weights(own.kernel, f)),
+        (lent, quad_own.weights(own.kernel, f)),
+        (on_grid, quad_own.weights(own.kernel, grid)),
+    ):
+        assert mine.shape == reference.shape
+        assert np.max(np.abs(mine - reference)) <= 1e-14 * np.max(np.abs(reference))
+
+
 def test_the_check_builds_the_overlaps_once_per_nested_pair(monkeypatch):
     """converge solves the refined level first and the coarse level takes its overlaps
     from that pass: one overlap computation per check level (the base level's own is

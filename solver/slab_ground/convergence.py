@@ -235,6 +235,7 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
         values_next = outputs(check, f, x0, points, exact=True)
         probe.lend_overlaps(None)
         probe.lend_receivers(model.base)
+        probe.lend_weights(model.base)
         if values is None:
             values = outputs(model, f, x0, points, exact=True)
         record = _record(model, check, _by_band(values, values_next, members), r2)

@@ -167,6 +167,65 @@ class RadialQuadrature:
         return out.reshape(frequency.size, -1) / (4.0 * np.pi**2)  # eq. (1)
 
 
+#: frequencies whose radial weights :class:`RadialWeights` keeps from earlier calls (the
+#: convergence check's grid, solved in chunks, is at most 40)
+WEIGHT_ROWS_KEPT = 64
+
+
+class RadialWeights:
+    """The weights ``c_l(f)`` of one quadrature, kernel and depth
+    (:meth:`RadialQuadrature.weights`) that a run has evaluated, for its later calls at
+    the same frequencies: those of the latest call and those lent by a finer level
+    (:meth:`nested`). Each frequency's row is evaluated on its own, so a row taken from
+    here is bitwise the one :meth:`RadialQuadrature.weights` gives (the convergence
+    check's frequencies: its levels' weights, the internal grid's receivers)."""
+
+    def __init__(self, quadrature: RadialQuadrature, kernel: GroundKernel, depth: float = 0.0):
+        self.quadrature, self.kernel, self.depth = quadrature, kernel, float(depth)
+        empty = (np.zeros(0), np.zeros((0, quadrature.k.size), dtype=complex))
+        self._latest = self._lent = empty
+
+    def __call__(self, frequency: np.ndarray) -> np.ndarray:
+        """``c_l(f)`` (nf, nnodes) at ``frequency`` [Hz]: the rows held, the others
+        evaluated; the result is held as the latest call's."""
+        frequency = np.atleast_1d(np.asarray(frequency, dtype=float))
+        out = np.empty((frequency.size, self.quadrature.k.size), dtype=complex)
+        todo = np.ones(frequency.size, dtype=bool)
+        for known, rows in (self._lent, self._latest):
+            hit = todo & np.isin(frequency, known)
+            if np.any(hit):
+                out[hit] = rows[np.searchsorted(known, frequency[hit])]
+                todo &= ~hit
+        if np.any(todo):
+            out[todo] = self.quadrature.weights(self.kernel, frequency[todo], self.depth)
+        self._hold(frequency, out)
+        return out
+
+    def _hold(self, frequency: np.ndarray, rows: np.ndarray) -> None:
+        """Hold the rows of the latest call, and those of earlier calls while the total
+        stays within ``WEIGHT_ROWS_KEPT`` frequencies (a grid solved in chunks); sorted
+        by frequency for the look-up."""
+        old_f, old_rows = self._latest
+        keep = ~np.isin(old_f, frequency)
+        if frequency.size + np.count_nonzero(keep) <= WEIGHT_ROWS_KEPT:
+            frequency = np.concatenate([old_f[keep], frequency])
+            rows = np.concatenate([old_rows[keep], rows])
+        order = np.argsort(frequency, kind="stable")
+        self._latest = (frequency[order], rows[order])
+
+    def nested(self, coarse: RadialQuadrature, kernel: GroundKernel) -> RadialWeights:
+        """The weights of ``coarse`` on ``kernel`` (the same ground), whose nodes are this
+        quadrature's first (the same panels: ``SlabGround.nested_in``), lent the rows this
+        one holds (their first columns: a node's weight depends on its panel alone)."""
+        out = RadialWeights(coarse, kernel, self.depth)
+        nk = coarse.k.size
+        f = np.concatenate([self._lent[0], self._latest[0]])
+        rows = np.concatenate([self._lent[1], self._latest[1]])[:, :nk]
+        f, first = np.unique(f, return_index=True)
+        out._lent = (f, rows[first])
+        return out
+
+
 def _min_loss_factor(kernel: GroundKernel) -> float:
     media = (*kernel.layers, kernel.halfspace)
     return float(min(np.imag(m.shear_modulus) / np.real(m.shear_modulus) for m in media))

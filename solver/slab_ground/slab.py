@@ -43,6 +43,7 @@ from solver.ground.kernel import GroundKernel
 from solver.scenario import Ground, SlabPlate
 from solver.slab_ground.mobility import (
     RadialQuadrature,
+    RadialWeights,
     mobility_by_panel,
     mobility_matrices,
     mode_positions,
@@ -129,12 +130,15 @@ class SlabGround:
         )
         self.diagonal = float(np.hypot(slab.length, slab.width))
         self.quadrature = RadialQuadrature(k_max, 2.0 * np.pi / self.diagonal / d.panel_factor)
+        #: the mobilities' radial weights evaluated so far (the convergence check's are lent)
+        self._weights = RadialWeights(self.quadrature, self.kernel)
         self._overlaps: list[np.ndarray] | None = None
         #: a coarser level whose overlaps this level's next panel pass fills (lend_overlaps)
         self._borrower: tuple[SlabGround, list[np.ndarray], list[np.ndarray]] | None = None
         self._residual: ModalResidual | None = None
         self._line_cache: dict[bytes, np.ndarray] = {}  # the latest grid only
         self._receiver_cache: tuple | None = None  # the latest off-slab points only
+        self._receiver_weights: dict[float, RadialWeights] = {}  # theirs, per depth
         self._unit_cache: tuple | None = None  # unit line solutions of a short grid
         y_rail = slab.rail_lateral_position
         if abs(y_rail) > 0.5 * slab.width:
@@ -219,9 +223,10 @@ class SlabGround:
     def lend_receivers(self, coarse: SlabGround) -> None:
         """Give ``coarse`` (nested: :meth:`nested_in`) the transforms of the off-slab points
         this level last computed (:meth:`_receiver_transforms`), the sub-block at its modes
-        and radial nodes, unless it holds its own: each entry is the same angular sum
+        and radial nodes, and their radial weights evaluated so far (the columns of its
+        nodes), unless it holds its own: each entry is the same angular sum
         (``mobility.receiver_transforms``: the panels' angular grids depend on the
-        distance and the panel only)."""
+        distance and the panel only), each weight the same panel's integral."""
         if self._receiver_cache is None or coarse._receiver_cache is not None:
             return
         if coarse.discretisation.panel_factor != self.discretisation.panel_factor:
@@ -241,6 +246,16 @@ class SlabGround:
         if pos is None:
             return
         coarse._receiver_cache = (key, coarse_quad, np.take(b[:, :nk], pos, axis=2))
+        coarse._receiver_weights = {
+            z: w.nested(coarse_quad, coarse.kernel) for z, w in self._receiver_weights.items()
+        }
+
+    def lend_weights(self, coarse: SlabGround) -> None:
+        """Give ``coarse`` (nested: :meth:`nested_in`) the mobilities' radial weights this
+        level has evaluated (:class:`~solver.slab_ground.mobility.RadialWeights`), the
+        columns of its nodes: the convergence check's frequencies, solved for both."""
+        if coarse.nested_in(self) is not None:
+            coarse._weights = self._weights.nested(coarse.quadrature, coarse.kernel)
 
     @property
     def residual(self) -> ModalResidual | None:
@@ -299,7 +314,7 @@ class SlabGround:
         """``Gamma(f)`` [m^5/N] per parity class, (nf, nc, nc), at ``frequency`` [Hz]
         (``mobility.mobility_matrices`` on the kept overlaps, or summed panel by panel
         for a short grid: :meth:`_panel_sum`)."""
-        weights = self.quadrature.weights(self.kernel, frequency)
+        weights = self._weights(frequency)
         if self._panel_sum(frequency.size):
             out = mobility_by_panel(
                 self.modes, self.quadrature, weights, self.discretisation.angular_factor,
@@ -407,7 +422,15 @@ class SlabGround:
             quad = self._receiver_quadrature(off)
             b = receiver_transforms(self.modes, quad, off, self.discretisation.angular_factor)
             self._receiver_cache = (key, quad, b)
+            self._receiver_weights = {}
         return self._receiver_cache[1], self._receiver_cache[2]
+
+    def _receiver_weights_at(self, quad: RadialQuadrature, depth: float) -> RadialWeights:
+        """The radial weights at ``depth`` [m] of the latest off-slab points' quadrature
+        ``quad`` (:meth:`_receiver_transforms`), those evaluated so far held."""
+        if depth not in self._receiver_weights:
+            self._receiver_weights[depth] = RadialWeights(quad, self.kernel, depth)
+        return self._receiver_weights[depth]
 
     def _receiver_quadrature(self, off: np.ndarray) -> RadialQuadrature:
         """Radial panels for off-slab points (npts, 2) [m]: one period ``2 pi / radius``
@@ -438,7 +461,7 @@ class SlabGround:
             quad, b = self._receiver_transforms(points[off, :2])
             for z in np.unique(depth[off]):
                 sel = depth[off] == z
-                c = quad.weights(self.kernel, frequency, depth=float(z))  # (nf, nnodes)
+                c = self._receiver_weights_at(quad, float(z))(frequency)  # (nf, nnodes)
                 # w_p(f) = sum_l c_l(f) sum_i B_pli s_i(f): the modal sum as a product first
                 bs = s @ np.swapaxes(b[sel], 1, 2)  # (npts, nf, nnodes)
                 out[:, np.flatnonzero(off)[sel]] = np.einsum("fl,pfl->fp", c, bs)
