@@ -205,8 +205,9 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
 
     Of each pair the refined level is solved first: the coarse level is nested in it
     (its modes and radial panels the refined level's first ones), so it takes its
-    angular overlaps and receiver transforms from the refined level's (the same values:
-    ``SlabGround.lend_overlaps``, ``lend_receivers``) instead of computing them again.
+    angular overlaps, receiver transforms and the check frequencies' radial weights from
+    the refined level's (the same values: ``SlabGround.lend_overlaps``,
+    ``lend_receivers``, ``lend_weights``) instead of computing them again.
     """
     f, band_idx, members = check_bands(frequency_grid)
     points = np.asarray(points, dtype=float)
@@ -229,8 +230,9 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
             break
         check = make_model(d_next, probe)
         # the finer level first: its pass over the radial panels also gives the nested
-        # coarse level's overlaps, and its receivers' transforms the coarse ones (the
-        # same sums: SlabGround.lend_overlaps, lend_receivers)
+        # coarse level's overlaps, and its receivers' transforms and its radial weights
+        # the coarse ones (the same sums: SlabGround.lend_overlaps, lend_receivers,
+        # lend_weights)
         probe.lend_overlaps(model.base)
         values_next = outputs(check, f, x0, points, exact=True)
         probe.lend_overlaps(None)
