@@ -130,10 +130,10 @@ class DatabaseScheduler(Scheduler):
 
 def run_beat() -> None:
     """The beat service in this process (``railvib beat``)."""
-    from worker.celery_app import celery_app
+    from worker.celery_app import make_celery
 
     settings = get_settings()
     max_interval = min(settings.sweep_interval_s, settings.beat_reload_s, 5.0)
-    celery_app.Beat(
+    make_celery(settings, tasks=False).Beat(
         scheduler=DatabaseScheduler, max_interval=max_interval, loglevel="INFO", quiet=True
     ).run()

@@ -39,9 +39,14 @@ def transport_options(settings: Settings) -> dict:
     }
 
 
-def make_celery(settings: Settings | None = None) -> Celery:
+def make_celery(settings: Settings | None = None, *, tasks: bool = True) -> Celery:
+    """The Celery app of ``settings``; ``tasks=False``: without the task modules that a
+    worker (Celery's loader at its start) imports, for ``railvib beat``, which sends
+    nothing by task name (:mod:`worker.beat` runs its entries itself) and so does not
+    import the job execution, numpy and the schemas behind them."""
     settings = settings or get_settings()
-    app = Celery("railvib", broker=settings.broker_url, include=["worker.tasks"])
+    include = ["worker.tasks"] if tasks else []
+    app = Celery("railvib", broker=settings.broker_url, include=include)
     embedded = settings.broker_url.startswith("filesystem")
     app.conf.update(
         broker_transport="worker.fs_transport:Transport" if embedded else None,
