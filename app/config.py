@@ -58,7 +58,12 @@ class Settings(BaseSettings):
     visibility_timeout_s: int = Field(default=3600, ge=60)
     sweep_interval_s: float = Field(default=10.0, gt=0)
     queued_stale_s: float = Field(default=30.0, gt=0, description="re-send queued jobs after")
-    heartbeat_s: float = Field(default=5.0, gt=0)
+    heartbeat_s: float = Field(default=5.0, gt=0, description="a running job's heartbeat")
+    worker_heartbeat_s: float | None = Field(
+        default=None,
+        gt=0,
+        description="a worker's own heartbeat, which /health reads (default heartbeat_s)",
+    )
     running_stale_s: float = Field(default=60.0, gt=0, description="re-send running jobs after")
     worker_concurrency: int = Field(default=1, ge=1, le=64)
     worker_nice: int = Field(
@@ -122,10 +127,16 @@ class Settings(BaseSettings):
     def model_post_init(self, _context: object) -> None:
         if self.job_time_limit_s >= self.visibility_timeout_s:
             raise ValueError("job_time_limit_s must be below visibility_timeout_s")
-        if self.running_stale_s <= 2 * self.heartbeat_s:
-            raise ValueError("running_stale_s must exceed twice heartbeat_s")
+        if self.running_stale_s <= 2 * max(self.heartbeat_s, self.consumer_heartbeat_s):
+            raise ValueError("running_stale_s must exceed twice heartbeat_s and worker_heartbeat_s")
         for tenant in self.tenant_limits:
             self.limits_for(tenant)  # a bad override fails at start, not in a request
+
+    @property
+    def consumer_heartbeat_s(self) -> float:
+        """Seconds between two heartbeats of a worker itself (``worker.consumer``):
+        ``worker_heartbeat_s``, else ``heartbeat_s`` as for its jobs."""
+        return self.worker_heartbeat_s or self.heartbeat_s
 
     def limits_for(self, tenant: str) -> TenantLimits:
         override = self.tenant_limits.get(tenant)

@@ -73,6 +73,11 @@ class Service:
                 "RAILVIB_SWEEP_INTERVAL_S": "1",
                 "RAILVIB_QUEUED_STALE_S": "3",
                 "RAILVIB_HEARTBEAT_S": "0.5",
+                # the worker's own heartbeat (/health) at its production period, not the
+                # jobs' 0.5 s: a write to the database twice a second cost an idle service
+                # 0.55 % of a core; no test waits for it (a worker is missing from /health
+                # after RAILVIB_RUNNING_STALE_S)
+                "RAILVIB_WORKER_HEARTBEAT_S": "5",
                 # a first numba compile holds the GIL (and so the heartbeat) for seconds on a
                 # loaded machine; dead workers are found by their PID, not by this
                 "RAILVIB_RUNNING_STALE_S": "30",

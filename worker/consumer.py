@@ -36,7 +36,7 @@ class ConsumerBeat(threading.Thread):
                 self.beat_once()
             except Exception as exc:
                 log.warning("worker heartbeat failed: %s", str(exc).splitlines()[0][:200])
-            if self.stopped.wait(self.settings.heartbeat_s):
+            if self.stopped.wait(self.settings.consumer_heartbeat_s):
                 return
 
     def stop(self) -> None:
