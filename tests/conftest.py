@@ -241,12 +241,21 @@ def pytest_configure(config) -> None:
 def pytest_unconfigure(config) -> None:
     """The warm-up is long done after a whole run (~55 s of CPU on a fresh checkout, 0.1 s
     once its stamp says the cache is written); after a short one it is ended, not
-    waited for (what it compiled so far stays in the cache; the next run goes on)."""
+    waited for (what it compiled so far stays in the cache; the next run goes on).
+
+    Then the heap is frozen (``gc.freeze``), as ``railvib`` does before it exits
+    (:func:`app.cli.program`): the interpreter's finalisation leaves the objects of the
+    run to the operating system instead of collecting them, which cost a process that
+    had collected the whole suite 1.5-1.8 s of CPU (0.1 s frozen), at the end of the run
+    in each xdist worker."""
     proc = getattr(config, "_railvib_numba_warm", None)
     if proc is not None:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
+    import gc
+
+    gc.freeze()
 
 
 # ---- per-test CPU (``--durations-cpu=N``) ----------------------------------------------
