@@ -94,6 +94,7 @@ def test_schedule_fires_on_the_real_beat(service):
         deadline = time.monotonic() + 60
         view = {}
         while time.monotonic() < deadline:
+            asked_at = datetime.now(UTC)  # the view's next run is later than its request
             view = c.get(f"/v1/schedules/{sid}").json()
             if view["runs"]:
                 break
@@ -108,7 +109,9 @@ def test_schedule_fires_on_the_real_beat(service):
             time.sleep(0.2)
         assert batch["status"] == "succeeded", batch
         assert batch["schedule_id"] == sid and batch["name"] == "nightly"
-        assert datetime.fromisoformat(view["next_run_at"]) > datetime.now(UTC)
+        # against when the view was asked for, not now: a minute that ends while the batch
+        # runs (the cron is every minute) made the view's next run a past one (flaky)
+        assert datetime.fromisoformat(view["next_run_at"]) > asked_at
         assert c.delete(f"/v1/schedules/{sid}").status_code == 204
         assert c.get(f"/v1/batches/{batch_id}").status_code == 200  # its batches stay
         with pytest.raises(httpx.HTTPStatusError):
