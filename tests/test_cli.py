@@ -24,10 +24,10 @@ def railvib(*args: str, **kw) -> subprocess.CompletedProcess:
 
 def cli(capsys, *args: str) -> tuple[int, str, str]:
     """``railvib ARGS`` in this process: ``(exit status, stdout, stderr)``. The console
-    script is ``sys.exit(app.cli:main())``, so main's return value (or the SystemExit of
-    ``--help``/``--version``) is the process's exit status; the installed command runs as
-    a process in test_validate_ok_and_invalid, the version check and the contract
-    checker."""
+    script is ``app.cli:program``, ``sys.exit(main())``, so main's return value (or the
+    SystemExit of ``--help``/``--version``) is the process's exit status; the installed
+    command runs as a process in test_validate_ok_and_invalid, the version check and the
+    contract checker."""
     from app.cli import main
 
     capsys.readouterr()
@@ -84,7 +84,7 @@ def test_submit_to_a_dead_server_exits_1(tmp_path, capsys):
 
 
 def railvib_in_process(*args: str) -> subprocess.CompletedProcess:
-    """``railvib ARGS`` run as the console script runs it (``sys.exit(app.cli:main())``),
+    """``railvib ARGS`` run as the console script runs it (``sys.exit(main())``),
     in this process, its output captured: what the shared checker's ``railvib`` returns,
     without an interpreter start and the imports (~0.9 s of CPU) per call."""
     import contextlib
