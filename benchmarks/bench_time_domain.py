@@ -234,10 +234,10 @@ def main() -> None:
 
     n_half = 10**5 if quick else 3 * 10**5
     sc = _scenario("metro_slab_steel_wheel", n_half, sample_rate=20e3)
-    # several wheels need a viscous track in the time domain (the hysteretic one is refused)
-    from solver.time_domain.causal import causal_track
+    # the half car's figure has always been on the track's viscous version
+    from tests.viscous import viscous_track
 
-    sc = dataclasses.replace(sc, track=causal_track(sc.track)[0])
+    sc = dataclasses.replace(sc, track=viscous_track(sc.track)[0])
     t0 = time.perf_counter()
     prep = prepare(sc, build_track(sc.track), build_vehicle(sc.vehicle))
     print(f"\nhalf car, continuous slab track: set-up {time.perf_counter() - t0:.1f} s")

@@ -112,3 +112,60 @@ def test_seat_forces_on_the_ground_say_they_stand_on_a_rigid_base():
         time_domain_seat_forces(scenario, vehicle, td)
         assert (GROUND_WARNING in td.warnings) is warned
         assert td.summary["pad_force_max_N"] > 0.2 * P0
+
+
+@pytest.mark.parametrize("f0", [40.0, 300.0])
+def test_seat_forces_are_the_frequency_domains_transfer_on_a_hysteretic_track(f0):
+    """The seat forces run on the scenario's own track (issue 11), not on a viscous
+    stand-in of it: the ballasted track of ``ballasted_flat_300kmh`` with hysteretic pads
+    (eta 0.25) and ballast (eta 1.0), a wheel at rest mid-bay (0.3 m) and a steady
+    sinusoidal contact force of 10 kN at ``f0`` over 0.5 s at 10 kHz: over the middle
+    of the record, 0.1 to 0.4 s, the pad and sleeper forces at seat 1 are the frequency
+    domain's transfers (``sleeper_forces``: the lattice, the sleeper's equation of motion)
+    times the force, within 1e-4. What is left is the response to the record's abrupt
+    start and end, which hysteretic damping spreads before and after them as ``1/t``
+    (Crandall 1970): measured 2.3e-6 at 40 Hz, 1e-8 at 300 Hz (the pad force; the
+    sleeper force 2.1e-6, 8e-8). The viscous stand-in the seat forces ran on before
+    (``eta k / w_ref`` at each support element's natural frequency) missed by 5.4 % and
+    18 % (pad), 4.8 % and 157 % (sleeper)."""
+    import dataclasses
+    from types import SimpleNamespace
+
+    from solver.result import Series, time_axis
+    from solver.track import build_track
+    from solver.track.seat_forces import sleeper_forces, time_domain_seat_forces
+
+    amplitude, rate, n, x0 = 10e3, 10e3, 5000, 0.3
+    sc = validate(load_raw("ballasted_flat_300kmh")).to_solver()
+    t = sc.track
+    track = dataclasses.replace(
+        t,
+        pad=dataclasses.replace(t.pad, damping=0.0, loss_factor=0.25),
+        ballast=dataclasses.replace(t.ballast, damping=0.0, loss_factor=1.0),
+    )
+    td_input = dataclasses.replace(
+        sc.analysis.time_domain, sample_rate=rate, seat_force_position=0.6
+    )
+    sc = dataclasses.replace(
+        sc, track=track, speed=0.0,
+        analysis=dataclasses.replace(sc.analysis, time_domain=td_input),
+    )  # fmt: skip
+    time = np.arange(n) / rate
+    force = amplitude * np.sin(2 * np.pi * f0 * time)
+    vehicle = SimpleNamespace(
+        wheel_offsets=[-x0], matrices=lambda: SimpleNamespace(static_loads=[0.0])
+    )
+    series = [Series("contact_force.time", "time_history", "force", "N",
+                     (time_axis(time),), force, sample_rate=rate)]  # fmt: skip
+    td = SimpleNamespace(series=series, summary={}, warnings=[])
+    time_domain_seat_forces(sc, vehicle, td)
+    pad, sleeper = sleeper_forces(build_track(track), np.array([f0]), np.array([x0]), 1)
+    sel = (time > 0.1) & (time < 0.4)
+    omega_t = 2 * np.pi * f0 * time[sel]
+    basis = np.column_stack([np.sin(omega_t), np.cos(omega_t), np.ones(sel.sum())])
+    for name, want in (("track.pad_force.time", pad[0, 0]),
+                       ("track.sleeper_force.time", sleeper[0, 0])):  # fmt: skip
+        values = next(s.values for s in td.series if s.name == name)
+        c = np.linalg.lstsq(basis, values[sel], rcond=None)[0]
+        got = (c[0] + 1j * c[1]) / amplitude  # A Im(R e^(i w t)) = A (Re R sin + Im R cos)
+        assert abs(got / want - 1.0) < 1e-4, (name, got, want)

@@ -1,5 +1,5 @@
-"""The causal stand-in for hysteretic track support damping (solver.time_domain.causal;
-used by the seat forces, and here to make a viscous version of a shared track)."""
+"""A viscous version of hysteretic track support damping (tests/viscous.py), with which
+tests compare a time-domain run with the frequency domain of the same (causal) track."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from solver.scenario import Mass, Rail, Spring, Track
-from solver.time_domain.causal import causal_track
 from tests.conftest import SCENARIOS
+from tests.viscous import viscous_track
 
 RAIL = Rail(bending_stiffness=6.4e6, mass_per_length=60.0)
 
@@ -28,7 +28,7 @@ def test_viscous_equals_hysteretic_at_reference_frequency():
         sleeper=Mass(150.0),
         ballast=Spring(1e8, damping=2e4, loss_factor=1.0),
     )
-    new, freq = causal_track(track)
+    new, freq = viscous_track(track)
     w_ballast = np.sqrt(1e8 / (150.0 + 60.0 * 0.6))
     assert freq["ballast"] == pytest.approx(w_ballast / (2 * np.pi), rel=1e-12)
     assert new.ballast.loss_factor == 0.0
@@ -44,13 +44,13 @@ def test_viscous_equals_hysteretic_at_reference_frequency():
 def test_viscous_track_untouched():
     """A track with viscous damping only is returned as it is."""
     track = Track(model="rigid_base", support="continuous", rail=RAIL, pad=Spring(1e8, 1e4))
-    assert causal_track(track) == (track, {})
+    assert viscous_track(track) == (track, {})
 
 
-def test_causal_track_has_causal_green_function():
+def test_viscous_track_has_causal_green_function():
     """The ballasted two-layer track of the shared scenarios (pad eta 0.25, ballast
     eta 1.0): its hysteretic Green's function has 16 % of its RMS at negative times
-    (Crandall 1970: hysteretic damping is not causal); with the viscous stand-in less
+    (Crandall 1970: hysteretic damping is not causal); with the viscous version less
     than 2 % (1.6 % measured; what remains: the rail's own loss factor, the band limit)."""
     schema = pytest.importorskip("app.schema")
     from app.schema import solver_scenario
@@ -61,7 +61,7 @@ def test_causal_track_has_causal_green_function():
     dt, n = 1 / 50e3, 2**13
     f = frequency_grid(dt, n)
     errors = []
-    for track in (sc.track, causal_track(sc.track)[0]):
+    for track in (sc.track, viscous_track(sc.track)[0]):
         alpha = build_track(track).transfer_receptance(f, 0.0, np.array([0.0]))
         errors.append(causality_error(impulse_response(alpha, n)))
     assert errors[0] > 0.1
@@ -71,7 +71,7 @@ def test_causal_track_has_causal_green_function():
 @pytest.mark.parametrize("wavelength", [0.5, 0.05])
 def test_real_track_linear_contact_matches_frequency_domain(wavelength):
     """On the real continuous ballasted track (``solver.track``) with its loss factors as
-    viscous dampers (the stand-in above; the time domain runs on the scenario's own track
+    viscous dampers (tests/viscous.py; the time domain runs on the scenario's own track
     through its causal model) at 100 km/h, linear contact, 0.1 um sinusoid: the
     time-domain force per roughness equals ``1 / (alpha_w + alpha_c + alpha_t)`` of the
     same track within 1 % at
@@ -91,7 +91,7 @@ def test_real_track_linear_contact_matches_frequency_domain(wavelength):
     comp = dataclasses.replace(sc.excitation.roughness[0], wavelength=wavelength, amplitude=1e-7)
     sc = dataclasses.replace(
         sc,
-        track=causal_track(sc.track)[0],
+        track=viscous_track(sc.track)[0],
         excitation=dataclasses.replace(sc.excitation, roughness=(comp,)),
         analysis=dataclasses.replace(sc.analysis, time_domain=td),
     )

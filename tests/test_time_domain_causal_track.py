@@ -179,17 +179,17 @@ def test_four_wheels_match_frequency_domain(frequency):
 @pytest.fixture(scope="module")
 def metro_viscous():
     """The metro half car (four wheels) on the continuous slab track of
-    ``metro_slab_steel_wheel`` with its loss factors as viscous dampers (the causal
-    stand-in, solver.time_domain.causal), 20 kHz, linear contact, prepared once."""
-    from solver.time_domain.causal import causal_track
+    ``metro_slab_steel_wheel`` with its loss factors as viscous dampers (the viscous
+    version, tests/viscous.py), 20 kHz, linear contact, prepared once."""
     from solver.track import build_track
     from solver.vehicle import build_vehicle
+    from tests.viscous import viscous_track
 
     sc = _shared("metro_slab_steel_wheel")
     td = dataclasses.replace(sc.analysis.time_domain, enabled=True, sample_rate=20e3,
                              contact="linear", track_length=None, duration=1.0)  # fmt: skip
     sc = dataclasses.replace(
-        sc, track=causal_track(sc.track)[0],
+        sc, track=viscous_track(sc.track)[0],
         analysis=dataclasses.replace(sc.analysis, time_domain=td),
     )  # fmt: skip
     track, vehicle = build_track(sc.track), build_vehicle(sc.vehicle)

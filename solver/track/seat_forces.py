@@ -26,9 +26,19 @@ back into its place in the histories. The block is set by the longest burst, not
 the run, so the lattice is solved on a frequency grid that many times coarser and the
 transforms are that many times shorter than one circular window over the whole run
 (:func:`seat_force_spectra`, the plain reference; both are circular convolutions that
-agree while the responses decay within their windows). Hysteretic damping makes ``h``
-slightly acausal: the room before each burst keeps that part (the result is the
-frequency-domain model's, not a causal approximation of it).
+agree while the responses decay within their windows).
+
+The track is the scenario's own (:func:`solver.track.build_track` of ``scenario.track``,
+its loss factors under ``analysis.damping``, hysteretic or causal), the model of the
+frequency domain's receptances and seat reactions; the time domain's contact force
+came from a causal fit of the same track (:mod:`solver.time_domain.causal_fit`). (1)
+is a post-process of a finite record, not a step of the loop, so it need not be
+causal: it is the frequency-domain transfer ``R(w; x)`` applied to the record padded
+with zeros (and, before the run, the static loads), i.e. the frequency-domain model's
+own response to that record, and a steady sinusoid gives ``R(w; x)`` times it
+(tests/test_seat_forces_chain.py). Hysteretic damping (``1 + i eta sgn w``) makes
+``h`` acausal (Crandall 1970): a ``1 / t`` spread before and after each load; the
+room before each burst keeps the part before it within the window.
 
 This module does not touch the time-domain loop (:mod:`solver.time_domain`): it
 reads its contact force. :func:`time_domain_seat_forces`, called by the model chain
@@ -558,9 +568,9 @@ def time_domain_seat_forces(scenario, vehicle, td) -> None:
     ``td`` a :class:`~solver.time_domain.TimeDomainResult` with its contact forces
     (``contact_force.time[.wheelN]``, N); ``vehicle`` the vehicle model (its
     ``wheel_offsets`` [m]). The wheels ran at ``x_i(t) = -offset_i + v t`` from a sleeper
-    (:mod:`solver.time_domain.simulate`) on the track with the time domain's causal
-    (viscous) support damping (:func:`solver.time_domain.causal.causal_track`), and every
-    wheel's force loads the seat (superposition of (1)). Series: ``track.pad_force.time``,
+    (:mod:`solver.time_domain.simulate`); every wheel's force loads the seat of the
+    scenario's own track, the frequency domain's model (superposition of (1), the
+    module docstring). Series: ``track.pad_force.time``,
     ``track.sleeper_force.time`` (the sleeper's, or the embedded block's, force on the
     layer below; the pad force when there is no sleeper) and, for ballasted tracks on
     spring/mass layers, ``track.base_force.time`` (the force on the rigid base under
@@ -579,11 +589,10 @@ def time_domain_seat_forces(scenario, vehicle, td) -> None:
             "ballasted or slab_beam on discrete supports) that the time domain runs on"
         )
         return
-    from solver.time_domain.causal import causal_track
     from solver.track import build_track
     from solver.track.layers import stack_transmission
 
-    model = build_track(causal_track(track)[0])
+    model = build_track(track)  # the scenario's own track: its damping model, (1)
     assert isinstance(model, DiscreteTrack)
     dt = 1.0 / float(scenario.analysis.time_domain.sample_rate)
     speed = float(scenario.speed)

@@ -1,15 +1,16 @@
-"""A causal stand-in for hysteretic support damping of a rail track.
+"""A viscous version of a rail track's hysteretic support damping, for tests.
 
 A loss factor ``k (1 + i eta sgn w)`` has no causal time-domain counterpart: its
 impulse response starts before the impulse (Crandall, The role of damping in vibration
-theory, J. Sound Vib. 11, 1970), and a Green's function of a track with a large support
-loss factor (ballast, ``eta ~ 1``) has a large part at negative times that no causal
-kernel can represent. For the time domain each support element's loss factor is
-therefore replaced by the viscous damping equal to it at a stated frequency,
-``c = eta k / w_ref`` (as for the vehicle), with ``w_ref`` the natural frequency of the
-mass the element carries: the rail over a bay on the pad, rail and sleeper on the
-ballast and subgrade, rail and slab on the slab support. The rail's, the slab's and
-the ground's own loss factors (small) are kept.
+theory, J. Sound Vib. 11, 1970). The time domain runs on a causal fit of the scenario's
+own track (:mod:`solver.time_domain.causal_fit`); tests that compare a run with the
+frequency domain exactly take a track whose support is viscous instead: each support
+element's loss factor replaced by the viscous damping equal to it at a stated
+frequency, ``c = eta k / w_ref`` (as for the vehicle), with ``w_ref`` the natural
+frequency of the mass the element carries: the rail over a bay on the pad, rail and
+sleeper on the ballast and subgrade, rail and slab on the slab support. The rail's, the
+slab's and the ground's own loss factors (small) are kept. (This was
+``solver.time_domain.causal``, on which the seat forces once ran; issue 11.)
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def _viscous(spring: Spring | None, carried: float, spacing: float | None):
     return dataclasses.replace(spring, damping=damping, loss_factor=0.0), omega / (2 * np.pi)
 
 
-def causal_track(track: Track) -> tuple[Track, dict[str, float]]:
+def viscous_track(track: Track) -> tuple[Track, dict[str, float]]:
     """``track`` with its support loss factors made viscous; and the frequencies [Hz].
 
     Returns the track unchanged (and ``{}``) when it has no hysteretic support element.
