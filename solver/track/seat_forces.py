@@ -51,6 +51,7 @@ from __future__ import annotations
 import numpy as np
 
 from solver.result import Series, time_axis
+from solver.scenario import Spring
 from solver.track.discrete import DiscreteTrack
 
 #: grid positions per sleeper bay for the load positions (linear interpolation)
@@ -290,6 +291,7 @@ def seat_force_blocks(
     seat: int,
     grid_per_bay: int = GRID_PER_BAY,
     transmission=None,
+    transfers: dict | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Pad, sleeper and base force histories [N] at ``seat``: (1) by overlap-add per bay.
 
@@ -306,7 +308,10 @@ def seat_force_blocks(
     transforms ``U_q`` with ``sum_q r_jq U_q`` per Floquet wave ``j`` and then with
     ``lambda_j^(m-1)`` (``m >= 1``) or ``lambda_j^-m`` (module docstring); the slab's
     sleeper force, ``F_s = (1 - m_s w^2 / k_p) R + m_s w^2 w_rail(x_n)``, takes the rail
-    at the seat by reciprocity from :func:`_rail_at_seat`.
+    at the seat by reciprocity from :func:`_rail_at_seat`. ``transfers``: a dict kept
+    by the caller over several calls on one track (the wheels of a vehicle), in which
+    the track's terms on each block grid (:func:`_block_transfers`, ``transmission``
+    the same in every call) are computed once.
     """
     force = np.asarray(force, dtype=float)
     n = force.size
@@ -327,27 +332,22 @@ def seat_force_blocks(
     pre = int(np.ceil(PRE_SHARE * TAIL / dt))
     longest = int(np.max(last - first + 1))
     m_fft = int(2 ** np.ceil(np.log2(BLOCK_GROWTH * (longest + pre + TAIL / dt))))
-    freq = np.fft.rfftfreq(m_fft, dt)
-    omega = 2 * np.pi * freq
+    key = (m_fft, dt, grid_per_bay)
+    if transfers is None or key not in transfers:
+        got = _block_transfers(track, m_fft, dt, grid_per_bay, transmission)
+        if transfers is not None:
+            transfers[key] = got
+    else:
+        got = transfers[key]
+    freq, coefs, lam, local, extra, base = got
     # rfftfreq starts at 0 Hz and rises: the dynamic bins are a slice (views of each
     # bay's spectra, not boolean-mask copies of them)
     dyn, zero = slice(1, None), slice(0, 1)
-    lat = track.lattice(freq[dyn])
-    # the Floquet amplitudes as (phases, J, nfd) and the multipliers as (J, nfd): each
-    # bay's contraction over the phases then runs along contiguous frequencies (three
-    # times faster than over the (nfd, J, phases) layout)
-    coefs = [np.ascontiguousarray(r.transpose(2, 1, 0))
-             for r in lat.bay_amplitudes(grid_per_bay)]  # fmt: skip
-    lam = np.ascontiguousarray(lat.lam.T)
-    static = seat_reactions(track, np.zeros(1), step * np.arange(lo, hi + 1), seat)[0]
-    local = is_local(track)
     if local:
-        ratio = sleeper_ratio(track, omega)
+        ratio = extra
     else:
-        rail_sums = _rail_at_seat(lat, step * np.arange(grid_per_bay))
-        kp = track.layers.pad.complex_stiffness(omega) + 0j * omega
-        mass_w2 = track.layers.sleeper_mass * omega**2
-    base = None if transmission is None else transmission(omega)
+        rail_sums, kp, mass_w2 = extra
+    static = seat_reactions(track, np.zeros(1), step * np.arange(lo, hi + 1), seat)[0]
     # the multipliers' powers lambda^e, e = 0, 1, ... (one product more per bay
     # distance; e ulps of round-off, as exp(e log lambda) has)
     powers = [np.ones_like(lam)]
@@ -380,6 +380,35 @@ def seat_force_blocks(
         for out, block in zip(outs, blocks, strict=True):
             out[a:e] += block[a - w0 : e - w0]
     return outs[0], outs[1], (outs[2] if transmission is not None else None)
+
+
+def _block_transfers(track: DiscreteTrack, m_fft: int, dt: float, grid_per_bay: int,
+                     transmission):  # fmt: skip
+    """What :func:`seat_force_blocks` needs of the track on a block's frequency grid
+    (``m_fft`` samples of ``dt`` [s]), whatever the load: ``(freq [Hz], Floquet
+    amplitudes of the bay's phases (right, left), multipliers, local, sleeper terms,
+    base transmission)``; the sleeper terms the ratio on local supports, else the rail
+    sums at the seat, pad stiffness and ``m_s w^2``."""
+    freq = np.fft.rfftfreq(m_fft, dt)
+    omega = 2 * np.pi * freq
+    lat = track.lattice(freq[1:])
+    # the Floquet amplitudes as (phases, J, nfd) and the multipliers as (J, nfd): each
+    # bay's contraction over the phases then runs along contiguous frequencies (three
+    # times faster than over the (nfd, J, phases) layout)
+    coefs = [np.ascontiguousarray(r.transpose(2, 1, 0))
+             for r in lat.bay_amplitudes(grid_per_bay)]  # fmt: skip
+    lam = np.ascontiguousarray(lat.lam.T)
+    local = is_local(track)
+    if local:
+        extra = sleeper_ratio(track, omega)
+    else:
+        extra = (
+            _rail_at_seat(lat, (track.spacing / grid_per_bay) * np.arange(grid_per_bay)),
+            track.layers.pad.complex_stiffness(omega) + 0j * omega,
+            track.layers.sleeper_mass * omega**2,
+        )
+    base = None if transmission is None else transmission(omega)
+    return freq, coefs, lam, local, extra, base
 
 
 def _static_share(static: np.ndarray, spec0: np.ndarray, k0: int) -> np.ndarray:
@@ -546,13 +575,15 @@ def _every_wheel(model, forces, starts, static_loads, dt, speed, seat, n_pre, tr
     pad, sleeper = np.zeros(n), np.zeros(n)
     base = np.zeros(n) if transmission is not None else None
     static = np.zeros(n)
+    transfers: dict = {}  # the wheels' blocks share their grid's lattice terms
     for i, force in enumerate(forces):
         x0 = float(starts[i])
         padded = np.concatenate([np.full(n_pre, static_loads[i]), force])
         x_pre = x0 - speed * dt * n_pre
         p_i, s_i, b_i = seat_force_blocks(
-            model, padded, dt, speed, x_pre, seat, transmission=transmission
-        )
+            model, padded, dt, speed, x_pre, seat, transmission=transmission,
+            transfers=transfers,
+        )  # fmt: skip
         pad += p_i[n_pre:]
         sleeper += s_i[n_pre:]
         if base is not None:
@@ -613,10 +644,14 @@ def time_domain_seat_forces(scenario, vehicle, td) -> None:
     n_pre = min(n_pre, MAX_PRE_SAMPLES)
     lay = model.layers
     ballasted = track.model == "ballasted" and model.continuum is None
-    transmission = (lambda w: stack_transmission(lay.substructure, w)) if ballasted else None
+    # springs alone pass the sleeper's force on unchanged (stack_transmission = 1)
+    massive = ballasted and any(not isinstance(layer, Spring) for layer in lay.substructure)
+    transmission = (lambda w: stack_transmission(lay.substructure, w)) if massive else None
     pad, sleeper, base, static = _every_wheel(
         model, forces, -offsets, static_loads, dt, speed, seat, n_pre, transmission
     )
+    if ballasted and not massive:
+        base = sleeper.copy()
     axis = (time_axis(dt * np.arange(n)),)
     td.series += [
         Series("track.pad_force.time", "time_history", "force", "N", axis, pad,
