@@ -54,12 +54,12 @@ def reference_blocks(track, force, dt, speed, x_start, seat, grid_per_bay=sf.GRI
 
 
 def captured_run(path: Path):
-    """The chain's run with the seat forces held back: ``(scenario, vehicle, td)``."""
+    """The chain's run with the seat forces held back: ``(scenario, vehicle, td, model)``."""
     held = {}
     original = sf.time_domain_seat_forces
 
-    def capture(scenario, vehicle, td):
-        held["args"] = (scenario, vehicle, td)
+    def capture(*args):
+        held["args"] = args
 
     sf.time_domain_seat_forces = capture
     try:
@@ -69,14 +69,14 @@ def captured_run(path: Path):
     return held["args"]
 
 
-def timed(scenario, vehicle, td, blocks):
+def timed(scenario, vehicle, td, model, blocks):
     """CPU [s] and the series of ``time_domain_seat_forces`` with ``blocks`` in use."""
     copy = SimpleNamespace(series=list(td.series), summary=dict(td.summary), warnings=[])
     original = sf.seat_force_blocks
     sf.seat_force_blocks = blocks
     try:
         c0 = time.process_time()
-        sf.time_domain_seat_forces(scenario, vehicle, copy)
+        sf.time_domain_seat_forces(scenario, vehicle, copy, model)
         cpu = time.process_time() - c0
     finally:
         sf.seat_force_blocks = original
@@ -87,10 +87,10 @@ def timed(scenario, vehicle, td, blocks):
 def main(paths: list[Path]) -> None:
     print(f"uptime: {os.popen('uptime').read().strip()}")
     for path in paths:
-        scenario, vehicle, td = captured_run(path)
+        scenario, vehicle, td, model = captured_run(path)
         n = td.series[0].values.size
-        fast_cpu, fast, summary = timed(scenario, vehicle, td, sf.seat_force_blocks)
-        ref_cpu, ref, _ = timed(scenario, vehicle, td, reference_blocks)
+        fast_cpu, fast, summary = timed(scenario, vehicle, td, model, sf.seat_force_blocks)
+        ref_cpu, ref, _ = timed(scenario, vehicle, td, model, reference_blocks)
         peak = np.abs(ref["track.pad_force.time"]).max()
         diff = max(np.abs(fast[k] - ref[k]).max() for k in ref) / peak
         print(f"{path.name}: {n} samples; seat forces by bays {fast_cpu:6.2f} s CPU, "

@@ -225,7 +225,7 @@ def _time_domain(
     from solver.track.seat_forces import time_domain_seat_forces
 
     progress(0.95, "pad and sleeper forces")
-    time_domain_seat_forces(scenario, vehicle, td)  # issue 12
+    time_domain_seat_forces(scenario, vehicle, td, track)  # issue 12
     for s in td.series:
         result.add(s)
     result.summary.update(td.summary)

@@ -593,7 +593,7 @@ def _every_wheel(model, forces, starts, static_loads, dt, speed, seat, n_pre, tr
     return pad, sleeper, base, static
 
 
-def time_domain_seat_forces(scenario, vehicle, td) -> None:
+def time_domain_seat_forces(scenario, vehicle, td, model=None) -> None:
     """Pad, sleeper and base force histories at one rail seat, added to a time-domain run.
 
     ``td`` a :class:`~solver.time_domain.TimeDomainResult` with its contact forces
@@ -608,6 +608,9 @@ def time_domain_seat_forces(scenario, vehicle, td) -> None:
     the seat, :func:`solver.track.layers.stack_transmission`). Summary: the seat's
     position, the peaks and the pad force's dynamic amplification factor (peak over the
     static loads' peak at that seat). Tracks without rail seats get a note instead.
+    ``model``: the chain's track model; used when it is the scenario's
+    :class:`DiscreteTrack` (on a rigid foundation), whose static lattice the time
+    domain has already solved, else the track is built here.
     """
     track = scenario.track
     if (
@@ -623,7 +626,8 @@ def time_domain_seat_forces(scenario, vehicle, td) -> None:
     from solver.track import build_track
     from solver.track.layers import stack_transmission
 
-    model = build_track(track)  # the scenario's own track: its damping model, (1)
+    if not isinstance(model, DiscreteTrack):  # e.g. the coupled track on the ground
+        model = build_track(track)  # the scenario's own track: its damping model, (1)
     assert isinstance(model, DiscreteTrack)
     dt = 1.0 / float(scenario.analysis.time_domain.sample_rate)
     speed = float(scenario.speed)
