@@ -39,8 +39,9 @@ DEFAULT = [SHARED / "slab_track_flat_300kmh.json", SHARED / "ballasted_flat_300k
 
 
 def reference_blocks(track, force, dt, speed, x_start, seat, grid_per_bay=sf.GRID_PER_BAY,
-                     transmission=None):  # fmt: skip
-    """``seat_force_blocks``' results by one circular window (the plain reference)."""
+                     transmission=None, transfers=None):  # fmt: skip
+    """``seat_force_blocks``' results by one circular window (the plain reference;
+    ``transfers``, the blocks' shared lattice terms, unused)."""
     n = np.asarray(force).size
     n_fft = sf.window_length(n, dt)
     freq, pad_w, sleeper_w = sf.seat_force_spectra(
