@@ -147,7 +147,13 @@ def relocate_poles(
     # block [w phi, (w)] and its column norms depend on the weight alone: the responses
     # sharing a weight column (fit_track's transfers share the first point's) reuse
     # them; each column's norm is its own row-by-row sum, so the values (and the
-    # matrix LAPACK factors) are those of the whole matrix built anew (issue 15)
+    # matrix LAPACK factors) are those of the whole matrix built anew (issue 15).
+    # Factoring the left block once per weight and applying its Q^T to each right block
+    # (dormqr) gives R22 at 0.75x the CPU (0.5x where transfers share the weight), but
+    # other rounding: the 60-100-pole fits' first relocations (cond 1e12-1e15) then take
+    # other poles, and the errors of the fits the time domain reports move either way
+    # (0.84x-1.85x in the time-domain tests; a 60-pole fit of a rational receptance
+    # refused, its discrete model 2e3 off): benchmarks/bench_vector_fit.py
     n_col = offs + n + 1
     left = np.empty((2 * nf, offs))
     right = np.empty((2 * nf, n + 1))
