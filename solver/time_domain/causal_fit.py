@@ -217,6 +217,19 @@ def receptances(track: TrackModel, frequency: np.ndarray, x_load: float, x: np.n
     return np.array(track.transfer_receptance(frequency, x_load, x), dtype=complex)
 
 
+def point_receptances(track: TrackModel, frequency: np.ndarray, positions: np.ndarray):
+    """Point receptances [m/N] at each of ``positions`` [m], complex (nf, npos): in one
+    call where the model takes several loads at once (``offset_receptances``: a
+    periodic track's lattice solved once per frequency for every load position, bitwise
+    equal to the loads one by one on a ballasted track), else load by load."""
+    if hasattr(track, "offset_receptances"):
+        both = track.offset_receptances(frequency, positions, np.zeros(1))
+        return np.array(both[:, :, 0], dtype=complex)
+    return np.column_stack(
+        [receptances(track, frequency, float(x), np.array([float(x)]))[:, 0] for x in positions]
+    )
+
+
 def gain(model: PoleResidueModel, peak: float) -> float:
     """``sum_k |r_k| / |Re p_k|`` over ``peak`` [-]: the L1 bound of the impulse response
     against the receptance's peak; large when poles cancel with huge residues
@@ -272,9 +285,7 @@ def fit_track(
     freq, in_band, w_full = fit_band(analysis_frequencies, dt)
     positions = np.asarray(positions, dtype=float)
     if exact is None:
-        exact = np.column_stack(
-            [receptances(track, freq, float(x), np.array([float(x)]))[:, 0] for x in positions]
-        )
+        exact = point_receptances(track, freq, positions)
         exact[0] = static_target(exact[0])
     pick = np.unique(np.linspace(0, positions.size - 1, min(POSITIONS_FOR_POLES, positions.size))
                      .round().astype(int))  # fmt: skip
