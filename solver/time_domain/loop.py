@@ -120,12 +120,14 @@ class Excitation(NamedTuple):
 
 
 class VehicleSteps(NamedTuple):
-    """The exact vehicle step ``z' = phi z + g01 F_prev + g1 F`` and the vehicle DOF of
-    each contact (``cdofs``)."""
+    """The exact vehicle step ``z' = phi z + g01 F_prev + g1 F``, the matrices transposed
+    (``phi_t = phi^T`` (ns, ns), ``g01_t``, ``g1_t`` (nw, ns): the products run down
+    contiguous columns, every state component at once), and the vehicle DOF of each
+    contact (``cdofs``)."""
 
-    phi: np.ndarray
-    g01: np.ndarray
-    g1: np.ndarray
+    phi_t: np.ndarray
+    g01_t: np.ndarray
+    g1_t: np.ndarray
     cdofs: np.ndarray
 
 
@@ -147,7 +149,8 @@ class ContactLaw(NamedTuple):
 class State(NamedTuple):
     """Carried and filled in place: vehicle state ``z``, last dynamic forces ``u_prev``;
     ``force``, ``wheel``, ``rail`` (nw, N) and the force split ``u1 = w1 F``,
-    ``u2 = w2 F`` over the two kernel positions."""
+    ``u2 = w2 F`` over the two kernel positions; ``roots`` (2, nw) the Hertz roots
+    ``sqrt(delta)`` [m^0.5] of the last two steps (0: no contact, or not Hertz)."""
 
     z: np.ndarray
     u_prev: np.ndarray
@@ -156,6 +159,7 @@ class State(NamedTuple):
     rail: np.ndarray
     u1: np.ndarray
     u2: np.ndarray
+    roots: np.ndarray
 
 
 class Block(NamedTuple):
@@ -173,21 +177,26 @@ class Block(NamedTuple):
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_contact(a, c, p0, contact, c_h, k_lin, delta0):
-    """Dynamic force [N] for ``delta = a - c F_dyn``, Hertz or linear, and a failure flag.
+def _solve_contact(a, c, p0, contact, c_h, k_lin, delta0, guess):
+    """Dynamic force [N] for ``delta = a - c F_dyn``, Hertz or linear, a failure flag
+    and the Hertz root ``s = sqrt(delta)`` [m^0.5] (0 without contact, or linear).
 
     Hertz: Newton on ``g(s) = s^2 + c C_H s^3 - target`` in ``s = sqrt(delta)`` (the
-    module docstring's ``G`` with ``delta = s^2``: convex and increasing for ``s > 0``,
-    so Newton from ``s = sqrt(target)``, where ``g > 0``, decreases monotonically to
-    the root; no square root or power per iteration). Stops when the change of
+    module docstring's ``G`` with ``delta = s^2``: convex and increasing for ``s > 0``;
+    no square root or power per iteration), from ``guess`` [m^0.5] (the caller's
+    extrapolation of the last steps' roots) when it is positive and ``guess^2`` within
+    a factor 4 of ``target``, else from ``s = sqrt(target)``. From the right of the root (``g > 0``)
+    Newton decreases monotonically to it; from the left its first step lands right of
+    the root (convexity), and from there on it is monotone. Stops when the change of
     ``delta`` (``~2 s ds``) is below ``1e-15 target + 1e-18`` m.
     """
     if contact == 1:
-        return k_lin * (a - delta0) / (1.0 + k_lin * c), 0
+        return k_lin * (a - delta0) / (1.0 + k_lin * c), 0, 0.0
     target = a + c * p0
     if target <= 0.0:
-        return -p0, 0  # loss of contact: F = 0
-    s = np.sqrt(target)
+        return -p0, 0, 0.0  # loss of contact: F = 0
+    g2 = guess * guess
+    s = guess if guess > 0.0 and 0.25 * target < g2 < 4.0 * target else np.sqrt(target)
     cc = c * c_h
     tol = 1e-15 * target + 1e-18
     for _ in range(60):
@@ -195,71 +204,82 @@ def _solve_contact(a, c, p0, contact, c_h, k_lin, delta0):
         step = (s2 + cc * s2 * s - target) / (2.0 * s + 3.0 * cc * s2)
         s -= step
         if abs(step) * 2.0 * s <= tol:
-            return c_h * s * s * s - p0, 0
-    return c_h * s * s * s - p0, 1
+            return c_h * s * s * s - p0, 0, s
+    return c_h * s * s * s - p0, 1, s
 
 
-def _contact_force(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0):
-    """Dynamic force [N] of wheel ``i`` at step ``n`` for ``delta = a - c F_dyn`` and a
-    failure flag: NORM's contact grid (``norm`` its state tuple; the law gives the total
-    force) or, with ``norm`` None, Hertz or linear (:func:`_solve_contact`).
+def _contact_force(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0, guess):
+    """Dynamic force [N] of wheel ``i`` at step ``n`` for ``delta = a - c F_dyn``, a
+    failure flag and the Hertz root (:func:`_solve_contact`; 0 on NORM's grid): NORM's
+    contact grid (``norm`` its state tuple; the law gives the total force) or, with
+    ``norm`` None, Hertz or linear from the root's ``guess``.
 
     The law is chosen by ``norm``'s type when :func:`run_steps` is compiled (the
     overload below), not at run time: a Hertz or linear run compiles no NORM code
     (its kernels, ~5.5 s of CPU cold, and their machine code again inside every
     caller)."""
     if norm is None:
-        return _solve_contact(a, c, p0, contact, c_h, k_lin, delta0)
+        return _solve_contact(a, c, p0, contact, c_h, k_lin, delta0, guess)
     fi, fail = norm_contact(norm, i, n, a + c * p0, c)
-    return fi - p0, fail
+    return fi - p0, fail, 0.0
 
 
 @overload(_contact_force, jit_options={"nogil": True})
-def _contact_force_compiled(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0):
+def _contact_force_compiled(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0, guess):
     if isinstance(norm, types.NoneType):
 
-        def hertz_or_linear(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0):
-            return _solve_contact(a, c, p0, contact, c_h, k_lin, delta0)
+        def hertz_or_linear(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0, guess):
+            return _solve_contact(a, c, p0, contact, c_h, k_lin, delta0, guess)
 
         return hertz_or_linear
 
-    def on_grid(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0):
+    def on_grid(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0, guess):
         fi, fail = norm_contact(norm, i, n, a + c * p0, c)
-        return fi - p0, fail
+        return fi - p0, fail, 0.0
 
     return on_grid
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _predict(phi, g01, z, u_prev, zpred):  # pragma: no cover - compiled
+def _predict(phi_t, g01_t, z, u_prev, zpred):  # pragma: no cover - compiled
     """The vehicle's state predicted from the last step, ``zpred = phi z + (g0 - g1) u``
-    (the exact discretisation of :mod:`solver.time_domain.vehicle_step`)."""
+    (the exact discretisation of :mod:`solver.time_domain.vehicle_step`), column by
+    column: each component's terms in the order of the row sum ``sum_s phi[r, s] z[s]
+    + sum_j g01[r, j] u[j]``, all components together (no chain of dependent adds)."""
     ns, nw = z.shape[0], u_prev.shape[0]
-    for r in range(ns):
-        acc = 0.0
-        for s in range(ns):
-            acc += phi[r, s] * z[s]
-        for j in range(nw):
-            acc += g01[r, j] * u_prev[j]
-        zpred[r] = acc
+    zpred[:] = 0.0
+    for s in range(ns):
+        zs, col = z[s], phi_t[s]
+        for r in range(ns):
+            zpred[r] += col[r] * zs
+    for j in range(nw):
+        uj, col = u_prev[j], g01_t[j]
+        for r in range(ns):
+            zpred[r] += col[r] * uj
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _advance(zpred, g1, f, z):  # pragma: no cover - compiled
+def _advance(zpred, g1_t, f, z):  # pragma: no cover - compiled
     """The vehicle's state at the end of the step, ``z = zpred + g1 f`` (the solved
-    contact forces ``f`` [N] enter through ``g1``)."""
-    for r in range(z.shape[0]):
-        acc = zpred[r]
-        for j in range(f.shape[0]):
-            acc += g1[r, j] * f[j]
-        z[r] = acc
+    contact forces ``f`` [N] enter through ``g1``), column by column."""
+    ns = z.shape[0]
+    for r in range(ns):
+        z[r] = zpred[r]
+    for j in range(f.shape[0]):
+        fj, col = f[j], g1_t[j]
+        for r in range(ns):
+            z[r] += col[r] * fj
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _push(ahead, taps, u1, u2, p1, p2, n, base, last):  # pragma: no cover - compiled
     """Step ``n``'s forces pushed into the next ``last`` steps of the window: ``ahead``
-    [m] at ``base + 1 ..`` gets each wheel pair's kernel times the two position shares."""
+    [m] at ``base + 1 ..`` gets each wheel pair's kernel times the two position shares.
+    With one kernel position (a continuous track) :func:`_push_single`."""
     nw = u1.shape[0]
+    if taps.shape[2] == 1:
+        _push_single(ahead, taps, u1, u2, n, base, last)
+        return
     for i in range(nw):
         out = ahead[i, base + 1 : base + 1 + last]
         for j in range(nw):
@@ -268,6 +288,35 @@ def _push(ahead, taps, u1, u2, p1, p2, n, base, last):  # pragma: no cover - com
             row2 = taps[i, j, p2[j, n], 1 : 1 + last]
             for m in range(last):
                 out[m] += a1 * row1[m] + a2 * row2[m]
+
+
+@numba.njit(cache=True, nogil=True)
+def _push_single(ahead, taps, u1, u2, n, base, last):  # pragma: no cover - compiled
+    """:func:`_push` with one kernel position (the two shares on the same kernel), up to
+    four loading wheels to a pass over the window (:func:`_push_four`). Not inlined: the
+    several kernel positions' loop of the caller keeps its own machine code."""
+    nw = u1.shape[0]
+    for i in range(nw):
+        out = ahead[i, base + 1 : base + 1 + last]
+        for j in range(0, nw - nw % 4, 4):
+            _push_four(out, taps[i], u1, u2, j, n, last)
+        for j in range(nw - nw % 4, nw):
+            a, row = u1[j, n] + u2[j, n], taps[i, j, 0, 1 : 1 + last]
+            for m in range(last):
+                out[m] += a * row[m]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _push_four(out, taps_i, u1, u2, j, n, last):  # pragma: no cover - compiled
+    """``out`` [m] += the single-position kernels ``taps_i[j .. j + 3, 0]`` times the
+    forces of loading wheels ``j .. j + 3`` at step ``n``, in one loop (the loads and
+    stores of ``out`` and the loop's overhead shared by the four)."""
+    a0, a1 = u1[j, n] + u2[j, n], u1[j + 1, n] + u2[j + 1, n]
+    a2, a3 = u1[j + 2, n] + u2[j + 2, n], u1[j + 3, n] + u2[j + 3, n]
+    r0, r1 = taps_i[j, 0, 1 : 1 + last], taps_i[j + 1, 0, 1 : 1 + last]
+    r2, r3 = taps_i[j + 2, 0, 1 : 1 + last], taps_i[j + 3, 0, 1 : 1 + last]
+    for m in range(last):
+        out[m] += a0 * r0[m] + a1 * r1[m] + a2 * r2[m] + a3 * r3[m]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -285,9 +334,9 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
     n0, n1, window_start, hist, scatter, u_block, ahead = block
     taps, p1, p2, w1, w2 = kernels
     stat, wheel_rest, roughness = excitation
-    phi, g01, g1, cdofs = vehicle
+    phi_t, g01_t, g1_t, cdofs = vehicle
     cw, contact, c_h, k_lin, p0, delta0, norm = law
-    z, u_prev, force, wheel, rail, u1, u2 = state
+    z, u_prev, force, wheel, rail, u1, u2, roots = state
     nw = p1.shape[0]
     n_taps = taps.shape[3]
     single = taps.shape[2] == 1
@@ -297,8 +346,9 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
     known = np.empty(nw)
     cmat = np.empty((nw, nw))
     f = np.zeros(nw)
+    s_now = np.empty(nw)
     for n in range(n0, n1):
-        _predict(phi, g01, z, u_prev, zpred)
+        _predict(phi_t, g01_t, z, u_prev, zpred)
         k_lo = max(window_start, n - n_taps + 1)
         for i in range(nw):
             wr = stat[i, n] + hist[i, n - n0]
@@ -324,6 +374,11 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
             known[i] = wheel_rest[i] + zpred[cdofs[i]] - wr + roughness[i, n]
         for i in range(nw):
             f[i] = u_prev[i]
+            # the Hertz root extrapolated from the last two steps (the first sweep's
+            # Newton start; later sweeps start from the sweep before)
+            s_now[i] = roots[0, i]
+            if roots[0, i] > 0.0 and roots[1, i] > 0.0:
+                s_now[i] = 2.0 * roots[0, i] - roots[1, i]
         for _sweep in range(100):
             change = 0.0
             for i in range(nw):
@@ -331,16 +386,17 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
                 for j in range(nw):
                     if j != i:
                         a -= cmat[i, j] * f[j]
-                fi, fail = _contact_force(norm, i, n, a, cmat[i, i], p0[i], contact, c_h,
-                                          k_lin, delta0[i])  # fmt: skip
+                fi, fail, s_now[i] = _contact_force(norm, i, n, a, cmat[i, i], p0[i], contact,
+                                                    c_h, k_lin, delta0[i], s_now[i])  # fmt: skip
                 failures += fail
                 change = max(change, abs(fi - f[i]))
                 f[i] = fi
             if nw == 1 or change <= 1e-12 * (abs(p0[0]) + 1.0):
                 break
-        _advance(zpred, g1, f, z)
+        _advance(zpred, g1_t, f, z)
         for i in range(nw):
             u_prev[i] = f[i]
+            roots[1, i], roots[0, i] = roots[0, i], s_now[i]
             force[i, n] = f[i]
             u1[i, n] = w1[i, n] * f[i]
             u2[i, n] = w2[i, n] * f[i]
@@ -360,7 +416,9 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
 def _empty(problem: Problem) -> State:
     nw, n = problem.n_wheels, problem.n_steps
     ns = problem.phi.shape[0]
-    return State(np.zeros(ns), np.zeros(nw), *(np.zeros((nw, n)) for _ in range(5)))
+    return State(
+        np.zeros(ns), np.zeros(nw), *(np.zeros((nw, n)) for _ in range(5)), np.zeros((2, nw))
+    )
 
 
 def _groups(problem: Problem) -> tuple[Kernels, Excitation, VehicleSteps, ContactLaw]:
@@ -369,7 +427,7 @@ def _groups(problem: Problem) -> tuple[Kernels, Excitation, VehicleSteps, Contac
     return (
         Kernels(p.taps, p.p1, p.p2, p.w1, p.w2),
         Excitation(p.stat, p.wheel_rest, p.roughness),
-        VehicleSteps(p.phi, p.g01, p.g1, p.contact_dofs),
+        VehicleSteps(*(np.ascontiguousarray(a.T) for a in (p.phi, p.g01, p.g1)), p.contact_dofs),
         ContactLaw(
             p.wheel_compliance, int(p.contact), float(p.hertz_constant),
             float(p.linear_stiffness), p.static_loads, p.delta0, p.norm,
