@@ -319,16 +319,74 @@ def _push_four(out, taps_i, u1, u2, j, n, last):  # pragma: no cover - compiled
         out[m] += a0 * r0[m] + a1 * r1[m] + a2 * r2[m] + a3 * r3[m]
 
 
+#: steps pushed together into the window (:func:`_push_group`)
+GROUP = 4
+
+
+@numba.njit(cache=True, nogil=True)
+def _push_group(ahead, taps, u1, u2, p1, p2, g0, n, n0, n1):  # pragma: no cover - compiled
+    """Steps ``g0 .. n`` pushed into the window's steps after ``n`` (``ahead`` [m] at
+    ``n + 1 - n0 ..``): each wheel pair's kernel rows of the two positions of each step,
+    shifted by the step's lag. A group of :data:`GROUP` steps is added in one loop over
+    the window (its loads, stores and overhead shared by the eight rows); a shorter
+    group (the block's end), or a kernel shorter than the window, step by step."""
+    last = n1 - 1 - n
+    n_taps = taps.shape[3]
+    if last <= 0:
+        return
+    nw = u1.shape[0]
+    full = n + 1 - g0 == GROUP and n_taps - 1 - (n - g0) >= last
+    for i in range(nw):
+        out = ahead[i, n + 1 - n0 : n1 - n0]
+        for j in range(nw):
+            if full:
+                _push_four_steps(out, taps[i, j], u1[j], u2[j], p1[j], p2[j], g0, n, last)
+                continue
+            for k in range(g0, n + 1):
+                count = min(last, n_taps - 1 - (n - k))
+                if count <= 0:
+                    continue
+                a1, a2 = u1[j, k], u2[j, k]
+                row1 = taps[i, j, p1[j, k], n + 1 - k : n + 1 - k + count]
+                row2 = taps[i, j, p2[j, k], n + 1 - k : n + 1 - k + count]
+                for m in range(count):
+                    out[m] += a1 * row1[m] + a2 * row2[m]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _push_four_steps(out, taps_ij, u1, u2, p1, p2, g0, n, last):  # pragma: no cover
+    """``out[m]`` [m] += the kernel rows ``taps_ij`` of steps ``g0 .. g0 + 3`` (= ``n``)
+    at lags ``n + 1 - k + m`` times their two position shares ``u1[k]``, ``u2[k]`` [N],
+    ``m < last``, in one loop."""
+    k0, k1, k2, k3 = g0, g0 + 1, g0 + 2, g0 + 3
+    a0, b0, a1, b1 = u1[k0], u2[k0], u1[k1], u2[k1]
+    a2, b2, a3, b3 = u1[k2], u2[k2], u1[k3], u2[k3]
+    d0, d1, d2, d3 = n + 1 - k0, n + 1 - k1, n + 1 - k2, n + 1 - k3
+    r0, s0 = taps_ij[p1[k0], d0 : d0 + last], taps_ij[p2[k0], d0 : d0 + last]
+    r1, s1 = taps_ij[p1[k1], d1 : d1 + last], taps_ij[p2[k1], d1 : d1 + last]
+    r2, s2 = taps_ij[p1[k2], d2 : d2 + last], taps_ij[p2[k2], d2 : d2 + last]
+    r3, s3 = taps_ij[p1[k3], d3 : d3 + last], taps_ij[p2[k3], d3 : d3 + last]
+    for m in range(last):
+        out[m] += (
+            (a0 * r0[m] + b0 * s0[m])
+            + (a1 * r1[m] + b1 * s1[m])
+            + (a2 * r2[m] + b2 * s2[m])
+            + (a3 * r3[m] + b3 * s3[m])
+        )
+
+
 @numba.njit(cache=True, nogil=True)
 def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: VehicleSteps,
               law: ContactLaw, state: State) -> int:  # fmt: skip
     """The steps of ``block``; ``state`` is updated and filled in place.
 
     With ``block.scatter``, ``u_block`` (nw, P, n1 - n0) gets the force of each kernel
-    position (for the FFT history), and the in-window sum is pushed: each solved force
-    adds its contribution to the later steps of the window in ``ahead`` (nw, n1 - n0,
+    position (for the FFT history), and the in-window sum is pushed: the solved forces
+    add their contribution to the later steps of the window in ``ahead`` (nw, n1 - n0,
     zeroed by the caller), a contiguous loop over the kernel (vectorised), instead of
-    each step pulling the sum over past forces (the plain reference form). Returns the
+    each step pulling the sum over past forces (the plain reference form). With several
+    kernel positions the forces are pushed :data:`GROUP` steps at a time
+    (:func:`_push_group`), each step pulling the group's earlier ones. Returns the
     number of Newton failures.
     """
     n0, n1, window_start, hist, scatter, u_block, ahead = block
@@ -347,6 +405,7 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
     cmat = np.empty((nw, nw))
     f = np.zeros(nw)
     s_now = np.empty(nw)
+    g0 = n0 if scatter and not single else n1  # the first step not pushed yet
     for n in range(n0, n1):
         _predict(phi_t, g01_t, z, u_prev, zpred)
         k_lo = max(window_start, n - n_taps + 1)
@@ -357,7 +416,14 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
             for j in range(nw):
                 acc = 0.0
                 if scatter:
-                    pass
+                    # the group's earlier steps, not pushed yet (:func:`_push_group`)
+                    for k in range(g0, n):
+                        m = n - k
+                        if m < n_taps:
+                            acc += (
+                                u1[j, k] * taps[i, j, p1[j, k], m]
+                                + u2[j, k] * taps[i, j, p2[j, k], m]
+                            )
                 elif single:
                     for k in range(k_lo, n):
                         acc += taps[i, j, 0, n - k] * force[j, k]
@@ -408,8 +474,11 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
             for j in range(nw):
                 acc += (cmat[i, j] - cw[i, j]) * f[j]
             rail[i, n] += acc
-        if scatter:
+        if scatter and single:
             _push(ahead, taps, u1, u2, p1, p2, n, n - n0, min(n1 - 1 - n, n_taps - 1))
+        elif scatter and (n + 1 - g0 == GROUP or n == n1 - 1):
+            _push_group(ahead, taps, u1, u2, p1, p2, g0, n, n0, n1)
+            g0 = n + 1
     return failures
 
 
