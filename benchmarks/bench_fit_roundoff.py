@@ -41,6 +41,7 @@ from app.blas_threads import default_to_one  # noqa: E402
 default_to_one()  # before numpy loads OpenBLAS: one thread, as railvib run has
 
 import numpy as np  # noqa: E402
+from bench_vector_fit import moved  # noqa: E402
 
 import solver.time_domain.causal_fit as causal_fit  # noqa: E402
 from app.cli import main as railvib  # noqa: E402
@@ -167,17 +168,6 @@ def warm_started(mode: str, iterations: int):
         return poles
 
     return poles_of
-
-
-def moved(p: np.ndarray, q: np.ndarray) -> float:
-    """Largest ``|p_i - q_j| / |p_i|`` over the poles, matched one to one."""
-    from scipy.optimize import linear_sum_assignment
-
-    if p.size != q.size:
-        return float("inf")
-    cost = np.abs(p[:, None] - q[None, :]) / np.abs(p)[:, None]
-    i, j = linear_sum_assignment(cost)
-    return float(cost[i, j].max())
 
 
 def main() -> None:
