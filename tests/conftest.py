@@ -36,9 +36,12 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 # Settings are read once per process: point the embedded default at a private folder
-# before any app module is imported.
-_DATA = Path(tempfile.mkdtemp(prefix="railvib-tests-"))
-os.environ.setdefault("RAILVIB_DATA_DIR", str(_DATA))
+# before any app module is imported. Every process gets its own: the xdist workers inherit
+# the controller's environment, so a folder this suite chose (marked in
+# RAILVIB_TESTS_DATA_DIR) is replaced, while a RAILVIB_DATA_DIR the user set is kept.
+if os.environ.get("RAILVIB_DATA_DIR", "") in ("", os.environ.get("RAILVIB_TESTS_DATA_DIR")):
+    _DATA = tempfile.mkdtemp(prefix="railvib-tests-")
+    os.environ["RAILVIB_DATA_DIR"] = os.environ["RAILVIB_TESTS_DATA_DIR"] = _DATA
 os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(tempfile.gettempdir()) / "railvib-numba"))
 
 ROOT = Path(__file__).resolve().parents[1]
