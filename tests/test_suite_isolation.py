@@ -59,4 +59,3 @@ def test_each_xdist_worker_has_its_own_data_folder(tmp_path):
     folders = _data_dirs(tmp_path, env)
     assert set(folders) == {"gw0", "gw1"}
     assert folders["gw0"] != folders["gw1"]
-
