@@ -351,11 +351,15 @@ def seat_force_blocks(
     # the multipliers' powers lambda^e, e = 0, 1, ... (one product more per bay
     # distance; e ulps of round-off, as exp(e log lambda) has)
     powers = [np.ones_like(lam)]
-    work = np.zeros(grid_per_bay * m_fft)  # every bay's shares, written and cleared
+    # one set of buffers for every bay: the shares (written and cleared), their spectra
+    # and the products of the sum over the phases (no new 8 MB of spectra per bay)
+    work = np.zeros(grid_per_bay * m_fft)
+    spec = np.empty((grid_per_bay, freq.size), complex)
+    waves, term = np.empty_like(lam), np.empty_like(lam)
     for b in np.flatnonzero(last >= 0):
         bay = int(b + b_lo)
         w0 = int(first[b]) - pre  # the block's first sample
-        spec = _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay, work)  # (phases, nf)
+        _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay, work, spec)  # (phases, nf)
         m = seat - bay
         coef = coefs[0] if m >= 1 else coefs[1]
         e = m - 1 if m >= 1 else -m  # lambda^(m-1) or lambda^-m, (J, nfd)
@@ -363,9 +367,9 @@ def seat_force_blocks(
             powers.append(powers[-1] * lam)
         power = powers[e]
         pad_w = np.empty(freq.size, complex)
-        waves = coef[0] * spec[0, dyn]  # sum_q r_jq U_q (faster than einsum's loop)
+        np.multiply(coef[0], spec[0, dyn], out=waves)  # sum_q r_jq U_q (not einsum's loop)
         for q in range(1, spec.shape[0]):
-            waves += coef[q] * spec[q, dyn]
+            waves += np.multiply(coef[q], spec[q, dyn], out=term)
         pad_w[dyn] = np.einsum("jf,jf->f", power, waves)
         pad_w[zero] = _static_share(static, spec[:, zero], bay * grid_per_bay - lo)
         if local:
@@ -446,7 +450,7 @@ def _bursts(parts, idx: np.ndarray, n: int) -> tuple[int, np.ndarray, np.ndarray
 
 
 def _phase_spectra(parts, bay: int, sample: np.ndarray, m_fft: int, grid_per_bay: int,
-                   work: np.ndarray | None = None):  # fmt: skip
+                   work: np.ndarray | None = None, out: np.ndarray | None = None):  # fmt: skip
     """The spectra (phases, m_fft // 2 + 1) [N s] of each phase's share of the force in
     ``bay``, over a block of ``m_fft`` samples (``sample`` the samples' index in it).
 
@@ -454,7 +458,8 @@ def _phase_spectra(parts, bay: int, sample: np.ndarray, m_fft: int, grid_per_bay
     (a bay's shares are a few hundred samples of the block: one buffer for every bay
     instead of a new 8 MB array each, whose first touch costs as much again as its
     transform). The shares are summed in sample order either way (``np.add.at``
-    as ``np.bincount``)."""
+    as ``np.bincount``). ``out``: complex (grid_per_bay, m_fft // 2 + 1) to write the
+    spectra into (likewise one for every bay), else a new array."""
     flat_parts, weights = [], []
     for bays, phase, share in parts:
         sel = bays == bay
@@ -464,7 +469,7 @@ def _phase_spectra(parts, bay: int, sample: np.ndarray, m_fft: int, grid_per_bay
     if work is None:
         work = np.zeros(grid_per_bay * m_fft)
     np.add.at(work, flat, np.concatenate(weights))
-    spec = np.fft.rfft(work.reshape(grid_per_bay, m_fft), axis=1)
+    spec = np.fft.rfft(work.reshape(grid_per_bay, m_fft), axis=1, out=out)
     work[flat] = 0.0
     return spec
 
