@@ -12,7 +12,9 @@ process): the imports before the chain and the scenario's validation, the causal
 first compiled call's loading of numba; in them the track's exact receptances and
 their residues), the static state, the loop (``run_fast``), the pad/sleeper forces
 (``time_domain_seat_forces``), the rest of the chain, the result document and its JSON,
-and apart the numba dispatches (cache loads, inside the kernels and the loop). The
+and apart the numba dispatches (cache loads, inside the kernels and the loop). Like
+``railvib run``, the child takes one BLAS thread unless the environment sets another
+number (:mod:`app.blas_threads`; its imports load numpy before ``app.cli.main``). The
 parts are exclusive except where indented (inside the one above). The trees run in
 turn ``N`` times (default 3) and each part's least CPU time is reported (the machine is
 shared: report ``uptime`` beside the figures).
@@ -60,6 +62,11 @@ def child(tree: str, scenario: str) -> None:
     """Run the scenario with :data:`PARTS` timed; print one JSON line of CPU seconds."""
     t_start = time.process_time()
     sys.path.insert(0, tree)
+    # one BLAS thread unless the environment says otherwise, as railvib run sets before
+    # anything loads numpy (app.cli.main); the imports below load it before main runs
+    from app.blas_threads import default_to_one
+
+    default_to_one()
     spent: dict[str, float] = {}
 
     def timed(label, fn):
