@@ -351,3 +351,51 @@ def test_the_check_builds_the_overlaps_once_per_nested_pair(monkeypatch):
     own = convergence.outputs(alone, f, 0.5, points, exact=True)
     for name, value in own.items():
         assert np.allclose(mine[name], value, rtol=1e-12, atol=0.0), name
+
+
+def test_a_centred_load_checks_only_the_classes_it_excites(monkeypatch):
+    """A rail load at the slab centre (x0 = 0) is symmetric in x and excites no x-odd
+    mode (X_n(0) = cos(n pi / 2) = 0 for odd n, the pad load even in x): the check's
+    refined level, when its mobilities are summed panel by panel (its overlaps not
+    kept), solves only the x-even classes (SlabGround.solve_only), and the coarse level
+    computes the x-odd classes' overlaps itself. The check's figures, and the series of
+    that level once it is adopted (transfers between other positions need every class:
+    SlabGround.solve_all), must be those of solving every class, to 1e-12 (the omitted
+    terms are X_n(0) ~ 1e-16 times theirs)."""
+    from solver.slab_ground import slab as slab_module
+
+    monkeypatch.setattr(slab_module, "OVERLAP_BYTES_KEPT", 0.0)  # every check level
+    monkeypatch.setattr(convergence, "THRESHOLD_DB", 0.0)  # adopt the refined level
+    monkeypatch.setattr(convergence, "MAX_REFINEMENTS", 1)
+    receivers = (Receiver("on", 1.0, 1.5, "velocity"), Receiver("off", 2.0, 8.0, "velocity"))
+    scenario = dataclasses.replace(
+        _scenario(SOFT, receivers), analysis=Analysis(4.0, 40.0, 2.0, track_position=0.0)
+    )
+    real = slab_module.SlabGround.solve_only
+    restricted: list[bool] = []
+
+    def spied(self, x_load, nf):
+        restricted.append(real(self, x_load, nf))
+        return restricted[-1]
+
+    monkeypatch.setattr(slab_module.SlabGround, "solve_only", spied)
+    model = build_slab_on_ground(scenario)
+    assert restricted == [True, True]  # both check levels
+    assert all(model.base._solved)
+    monkeypatch.setattr(slab_module.SlabGround, "solve_only", lambda self, x, nf: False)
+    every = build_slab_on_ground(scenario)
+    c, ref = model.convergence, every.convergence
+    assert c["slab.convergence_refinements"] == ref["slab.convergence_refinements"] == 1
+    assert model.modes.count == every.modes.count
+    for key, value in ref.items():
+        if isinstance(value, float):
+            assert c[key] == pytest.approx(value, rel=1e-10, abs=1e-12), key
+        else:
+            assert c[key] == value, key
+    f = scenario.analysis.frequencies
+    x = np.array([-3.0, 0.0, 2.5])
+    mine, own = model.transfer_receptance(f, 1.0, x), every.transfer_receptance(f, 1.0, x)
+    assert np.max(np.abs(mine - own)) <= 1e-12 * np.max(np.abs(own))
+    points = np.array([[r.x, r.y] for r in receivers])
+    mine, own = model.surface_response(f, points), every.surface_response(f, points)
+    assert np.max(np.abs(mine - own)) <= 1e-12 * np.max(np.abs(own))

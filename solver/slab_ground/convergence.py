@@ -234,6 +234,10 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
         # the coarse ones (the same sums: SlabGround.lend_overlaps, lend_receivers,
         # lend_weights)
         probe.lend_overlaps(model.base)
+        # the outputs all come from the rail load at x0: a symmetric one (x0 = 0) needs
+        # only the classes it excites (SlabGround.solve_only; the coarse level computes
+        # the other classes' overlaps itself)
+        restricted = probe.solve_only(x0, f.size)
         values_next = outputs(check, f, x0, points, exact=True)
         probe.lend_overlaps(None)
         probe.lend_receivers(model.base)
@@ -245,6 +249,9 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
             break
         # adopt the finer level (built for the check): the same pair estimates its error
         model, values, d = check, values_next, d_next
+        if restricted:  # its series need every class, its exact solves are partial
+            model.base.solve_all()
+            model.forget_exact()
         refinements += 1
         _adopted(record, model, r2)
         if record["estimate"] <= THRESHOLD_DB:

@@ -29,7 +29,7 @@ for periodic integrands; product integration).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -247,13 +247,17 @@ def panel_overlaps(
     modes: PlateModes,
     quadrature: RadialQuadrature,
     angular_factor: float = 1.0,
-    into: Callable[[np.ndarray], list[np.ndarray]] | None = None,
+    into: Callable[[np.ndarray], list[np.ndarray | None]] | None = None,
+    classes: Sequence[bool] | None = None,
 ):
     """Yield ``(nodes, packed)`` per radial panel: the panel's node indices and, per parity
     class, the angular overlaps ``A_ij(k_l)`` [m^4] of its nodes, (G, nc (nc + 1) / 2) in
-    the order of ``np.triu_indices(nc)`` (``None`` for an empty class). ``into(nodes)``,
-    if given, returns per class the (G, nc (nc + 1) / 2) array each panel's overlaps are
-    written to (the caller's storage: no copy), else each panel's are new arrays.
+    the order of ``np.triu_indices(nc)`` (``None`` for an empty class, and for a class
+    ``classes`` leaves out: ``classes[c]`` whether class c is wanted, default all; the
+    transforms are evaluated for the wanted classes' mode numbers only, each value the
+    same as with all). ``into(nodes)``, if given, returns per class the
+    (G, nc (nc + 1) / 2) array each panel's overlaps are written to (the caller's storage:
+    no copy), else each panel's are new arrays.
 
     ``A_ij(k) = int_0^2pi Phi^_i Phi^_j dtheta`` on the panel's own angular grid: the
     midpoint rule on a quarter circle (= the trapezoidal rule on the full circle, the
@@ -263,33 +267,54 @@ def panel_overlaps(
     from scipy.linalg.blas import dsyrk
 
     diagonal = float(np.hypot(modes.length, modes.width))
-    n_all = np.arange(int(modes.n.max()) + 1)
-    m_all = np.arange(int(modes.m.max()) + 1)
+    wanted = [True] * len(modes.classes) if classes is None else list(classes)
+    chosen = [idx for idx, w in zip(modes.classes, wanted, strict=True) if w]
+    picked = np.concatenate(chosen) if chosen else np.zeros(0, dtype=int)
+    n_all = np.unique(modes.n[picked])  # the mode numbers the wanted classes use
+    m_all = np.unique(modes.m[picked])
     packs = [packed_index(c.size)[0] for c in modes.classes]
+    works = [np.zeros((c.size, c.size), order="F") for c in modes.classes]
     for nodes, k_top in _panel_batches(quadrature):
         nq = angular_points(k_top, diagonal, angular_factor)
         theta = (np.arange(nq) + 0.5) * (0.5 * np.pi / nq)
         weight = 2.0 * np.pi / nq  # midpoint on a quarter = trapezoid on the full circle
         k = quadrature.k[nodes][:, None]
-        xt = np.swapaxes(mode_transform_1d(n_all, modes.length, k * np.cos(theta)), 0, 1)
-        yt = np.swapaxes(mode_transform_1d(m_all, modes.width, k * np.sin(theta)), 0, 1)
+        xt = _transforms_at(n_all, modes.length, k * np.cos(theta))  # (G, n_max + 1, nq)
+        yt = _transforms_at(m_all, modes.width, k * np.sin(theta))
         packed: list[np.ndarray | None] = []
         targets = into(nodes) if into is not None else None
         for c, idx in enumerate(modes.classes):
-            if idx.size == 0:
+            if idx.size == 0 or not wanted[c]:
                 packed.append(None)
                 continue
             p = xt[:, modes.n[idx]] * yt[:, modes.m[idx]]  # (G, nc, nq)
-            out = np.empty((nodes.size, packs[c].size)) if targets is None else targets[c]
+            target = None if targets is None else targets[c]
+            out = np.empty((nodes.size, packs[c].size)) if target is None else target
+            work = works[c]
             for g in range(nodes.size):
                 # lower triangle of weight p p^T (Fortran order): its transpose's upper.
                 # p[g].T is Fortran-contiguous (no copy for BLAS) and trans=1 is the
-                # same product; take's mode "wrap" (the indices are in range) writes to
-                # `out` directly, where "raise" would buffer it
-                low = dsyrk(weight, p[g].T, lower=1, trans=1)
+                # same product, written over `work` (beta = 0: not read; one array per
+                # class for the whole pass instead of a new one per node); take's mode
+                # "wrap" (the indices are in range) writes to `out` directly, where
+                # "raise" would buffer it
+                low = dsyrk(weight, p[g].T, beta=0.0, c=work, lower=1, trans=1, overwrite_c=1)
                 np.take(low.T.reshape(-1), packs[c], out=out[g], mode="wrap")
             packed.append(out)
         yield nodes, packed
+
+
+def _transforms_at(numbers: np.ndarray, length: float, k: np.ndarray) -> np.ndarray:
+    """``Xt_n(k)`` (:func:`mode_transform_1d`) at ``k`` (G, nq) [rad/m] as (G, n_max + 1, nq),
+    indexed by the mode number n itself, evaluated for ``numbers`` only (the other rows
+    are left unset); elementwise, so each value is the one all the numbers give."""
+    top = int(numbers.max(initial=0)) + 1
+    if numbers.size == top:  # all of 0..n_max
+        return np.swapaxes(mode_transform_1d(numbers, length, k), 0, 1)
+    out = np.empty((k.shape[0], top, k.shape[1]))
+    if numbers.size:
+        out[:, numbers] = np.swapaxes(mode_transform_1d(numbers, length, k), 0, 1)
+    return out
 
 
 def packed_index(nc: int) -> tuple[np.ndarray, np.ndarray]:
@@ -318,21 +343,27 @@ def overlap_matrices(
     quadrature: RadialQuadrature,
     angular_factor: float = 1.0,
     on_panel: Callable[[np.ndarray, list], None] | None = None,
-) -> list[np.ndarray]:
+    classes: Sequence[bool] | None = None,
+) -> list[np.ndarray | None]:
     """Angular overlaps ``A_ij(k_l)`` [m^4] per parity class, packed upper triangles.
 
     Returns a list over the classes of (nnodes, nc (nc + 1) / 2) arrays in the order of
-    ``np.triu_indices(nc)`` (:func:`panel_overlaps`). The nodes of a panel share the
-    panel's angular grid. ``on_panel(nodes, packed)`` sees each panel's overlaps
-    (:func:`panel_overlaps`' pairs), e.g. to take a nested level's from them
-    (:func:`nested_maps`).
+    ``np.triu_indices(nc)`` (:func:`panel_overlaps`), ``None`` for a class ``classes``
+    leaves out (default: all wanted). The nodes of a panel share the panel's angular
+    grid. ``on_panel(nodes, packed)`` sees each panel's overlaps (:func:`panel_overlaps`'
+    pairs), e.g. to take a nested level's from them (:func:`nested_maps`).
     """
-    out = [np.empty((quadrature.k.size, c.size * (c.size + 1) // 2)) for c in modes.classes]
+    wanted = [True] * len(modes.classes) if classes is None else list(classes)
+    out = [
+        np.empty((quadrature.k.size, c.size * (c.size + 1) // 2)) if w else None
+        for c, w in zip(modes.classes, wanted, strict=True)
+    ]
 
-    def into(nodes: np.ndarray) -> list[np.ndarray]:
-        return [o[nodes[0] : nodes[-1] + 1] for o in out]  # a panel's nodes are contiguous
+    def into(nodes: np.ndarray) -> list[np.ndarray | None]:
+        # a panel's nodes are contiguous
+        return [None if o is None else o[nodes[0] : nodes[-1] + 1] for o in out]
 
-    for nodes, packed in panel_overlaps(modes, quadrature, angular_factor, into):
+    for nodes, packed in panel_overlaps(modes, quadrature, angular_factor, into, wanted):
         if on_panel is not None:
             on_panel(nodes, packed)
     return out
@@ -416,7 +447,8 @@ def mobility_by_panel(
     weights: np.ndarray,
     angular_factor: float = 1.0,
     on_panel: Callable[[np.ndarray, list], None] | None = None,
-) -> list[np.ndarray]:
+    classes: Sequence[bool] | None = None,
+) -> list[np.ndarray | None]:
     """:func:`mobility_matrices` without keeping the overlaps: ``Gamma(f)`` (nf, nc, nc)
     [m^5/N] per class summed over groups of about ``PANEL_GROUP_NODES`` radial nodes as
     :func:`panel_overlaps` yields them, for ``weights`` (nf, nnodes) of a few
@@ -424,12 +456,16 @@ def mobility_by_panel(
     same sum, so the same values to round-off). The real and imaginary parts of the
     weights are one real matrix (as :func:`_weighted`), and each group's product is
     added to the running sums by BLAS ``dgemm`` itself (``beta = 1``): no temporary per
-    group. ``on_panel`` as in :func:`overlap_matrices`."""
+    group. ``on_panel`` and ``classes`` as in :func:`overlap_matrices` (``None`` for a
+    class left out)."""
     from scipy.linalg.blas import dgemm
 
     nf = weights.shape[0]
+    wanted = [True] * len(modes.classes) if classes is None else list(classes)
     stacked = np.asfortranarray(np.concatenate([weights.real, weights.imag], axis=0))
-    sizes = [c.size * (c.size + 1) // 2 for c in modes.classes]
+    sizes = [
+        c.size * (c.size + 1) // 2 if w else 0 for c, w in zip(modes.classes, wanted, strict=True)
+    ]
     sums = [np.zeros((2 * nf, n), order="F") for n in sizes]  # real parts, then imaginary
     order = quadrature.reference_nodes.size
     rows = max(order, PANEL_GROUP_NODES - PANEL_GROUP_NODES % order)
@@ -445,11 +481,11 @@ def mobility_by_panel(
                     dgemm(1.0, w, buffer[: nodes.size].T, 1.0, total, trans_b=1, overwrite_c=1)
             held.clear()
 
-    def into(nodes: np.ndarray) -> list[np.ndarray]:
+    def into(nodes: np.ndarray) -> list[np.ndarray | None]:
         start = sum(h.size for h in held)  # after the previous panel's flush, if any
         return [b[start : start + nodes.size] for b in buffers]
 
-    for nodes, _packed in panel_overlaps(modes, quadrature, angular_factor, into):
+    for nodes, _packed in panel_overlaps(modes, quadrature, angular_factor, into, wanted):
         if on_panel is not None:
             on_panel(nodes, _packed)
         start = sum(h.size for h in held)
@@ -457,7 +493,10 @@ def mobility_by_panel(
         if start + 2 * nodes.size > rows:
             flush()
     flush()
-    return [_unpack(g[:nf] + 1j * g[nf:], c.size) for g, c in zip(sums, modes.classes, strict=True)]
+    return [
+        _unpack(g[:nf] + 1j * g[nf:], c.size) if w else None
+        for g, c, w in zip(sums, modes.classes, wanted, strict=True)
+    ]
 
 
 def receiver_transforms(

@@ -205,6 +205,12 @@ class SlabOnGround:
         self.base.remember_line(frequency, h)
         self._exact_state = (frequency, h, q, s, load)
 
+    def forget_exact(self) -> None:
+        """Drop the :meth:`solve_exact` state (a level that solved only some classes,
+        ``SlabGround.solve_only``, adopted for the series: its internal grid solves the
+        check frequencies again)."""
+        self._exact_state = None
+
     def _exact_at(self, frequency: np.ndarray, x_load: float) -> tuple | None:
         """The :meth:`solve_exact` state if it holds ``frequency`` [Hz] and ``x_load`` [m]."""
         state = self._exact_state

@@ -33,6 +33,7 @@ modal sum at a point load otherwise converges only as ``K_m^-2``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -132,9 +133,13 @@ class SlabGround:
         self.quadrature = RadialQuadrature(k_max, 2.0 * np.pi / self.diagonal / d.panel_factor)
         #: the mobilities' radial weights evaluated so far (the convergence check's are lent)
         self._weights = RadialWeights(self.quadrature, self.kernel)
-        self._overlaps: list[np.ndarray] | None = None
+        #: per parity class, its packed overlaps (``None`` for a class not yet computed)
+        self._overlaps: list[np.ndarray | None] | None = None
         #: a coarser level whose overlaps this level's next panel pass fills (lend_overlaps)
         self._borrower: tuple[SlabGround, list[np.ndarray], list[np.ndarray]] | None = None
+        #: per parity class, whether the modal system is solved for it (solve_only)
+        self._solved = [True] * len(self.modes.classes)
+        self._borrowed: list[bool] = []  # the borrower's classes the panel pass filled
         self._residual: ModalResidual | None = None
         self._line_cache: dict[bytes, np.ndarray] = {}  # the latest grid only
         self._receiver_cache: tuple | None = None  # the latest off-slab points only
@@ -158,13 +163,19 @@ class SlabGround:
     @property
     def overlaps(self) -> list[np.ndarray]:
         """The frequency-independent angular overlaps (computed on first use, kept: a
-        rail coupling built on this slab, e.g. with other pads, reuses them)."""
-        if self._overlaps is None:
-            self._overlaps = overlap_matrices(
-                self.modes, self.quadrature, self.discretisation.angular_factor, self._lent()
-            )
+        rail coupling built on this slab, e.g. with other pads, reuses them); the classes
+        a finer level's pass did not lend (:meth:`lend_overlaps`) are computed here."""
+        held = self._overlaps or [None] * len(self.modes.classes)
+        missing = [a is None for a in held]
+        if any(missing):
+            own = overlap_matrices(
+                self.modes, self.quadrature, self.discretisation.angular_factor, self._lent(),
+                missing,
+            )  # fmt: skip
             self._lent_done()
-        return self._overlaps
+            held = [b if a is None else a for a, b in zip(held, own, strict=True)]
+            self._overlaps = held
+        return cast(list[np.ndarray], held)  # every class's, now
 
     def nested_in(self, fine: SlabGround) -> list[np.ndarray] | None:
         """Per parity class, where this level's packed overlaps lie among those of a finer
@@ -197,6 +208,7 @@ class SlabGround:
             nk = coarse.quadrature.k.size
             store = [np.empty((nk, c.size * (c.size + 1) // 2)) for c in coarse.modes.classes]
             self._borrower = (coarse, maps, store)
+            self._borrowed = [c.size == 0 for c in coarse.modes.classes]
 
     def _lent(self):
         """The ``on_panel`` hook of a pass that fills the borrower's overlaps, or ``None``."""
@@ -204,20 +216,26 @@ class SlabGround:
             return None
         _, maps, store = self._borrower
         nk = store[0].shape[0]
+        filled = self._borrowed
 
         def on_panel(nodes: np.ndarray, packed: list) -> None:
             if nodes[-1] < nk:  # the coarse nodes are the first ones, whole panels
-                for a, index, out in zip(packed, maps, store, strict=True):
+                for c, (a, index, out) in enumerate(zip(packed, maps, store, strict=True)):
                     if a is not None:
                         np.take(a, index, axis=1, out=out[nodes[0] : nodes[-1] + 1], mode="wrap")
+                        filled[c] = True
 
         return on_panel
 
     def _lent_done(self) -> None:
-        """After a pass with :meth:`_lent`'s hook: the borrower's overlaps are complete."""
+        """After a pass with :meth:`_lent`'s hook: the borrower holds the overlaps of the
+        classes the pass computed (those of a class it left out, :meth:`solve_only`, are
+        the borrower's own to compute, :attr:`overlaps`)."""
         if self._borrower is not None:
             coarse, _, store = self._borrower
-            coarse._overlaps = store
+            coarse._overlaps = [
+                a if done else None for a, done in zip(store, self._borrowed, strict=True)
+            ]
             self._borrower = None
 
     def lend_receivers(self, coarse: SlabGround) -> None:
@@ -310,19 +328,43 @@ class SlabGround:
         packed = sum(c.size * (c.size + 1) // 2 for c in self.modes.classes)
         return 8.0 * packed * self.quadrature.k.size > OVERLAP_BYTES_KEPT
 
-    def mobilities(self, frequency: np.ndarray) -> list[np.ndarray]:
+    def mobilities(self, frequency: np.ndarray) -> list[np.ndarray | None]:
         """``Gamma(f)`` [m^5/N] per parity class, (nf, nc, nc), at ``frequency`` [Hz]
         (``mobility.mobility_matrices`` on the kept overlaps, or summed panel by panel
-        for a short grid: :meth:`_panel_sum`)."""
+        for a short grid: :meth:`_panel_sum`, ``None`` for a class :meth:`solve_only`
+        leaves out)."""
         weights = self._weights(frequency)
         if self._panel_sum(frequency.size):
             out = mobility_by_panel(
                 self.modes, self.quadrature, weights, self.discretisation.angular_factor,
-                self._lent(),
+                self._lent(), self._solved,
             )  # fmt: skip
             self._lent_done()
             return out
         return mobility_matrices(weights, self.overlaps)
+
+    def solve_only(self, x_load: float, nf: int) -> bool:
+        """Solve only the parity classes a rail load at ``x_load`` [m] excites, for a grid
+        of ``nf`` frequencies whose outputs all come from that load (the convergence
+        check's refined level, ``convergence.outputs``), when that level's mobilities are
+        summed panel by panel (:meth:`_panel_sum`: its overlaps are not kept, so the pass
+        leaves the other classes out). A load at the slab centre, ``x_load = 0``, on the
+        slab, rail and ground that are symmetric in x, is symmetric: its modal loads on
+        the x-odd modes (n odd) are zero, ``X_n(0) = cos(n pi / 2)`` and the rail's pad
+        load even in x, so their q and s are zero and are not solved (to round-off the
+        same outputs: the omitted classes' terms are ``X_n(0) ~ 1e-16`` times their
+        response). Returns whether classes were left out; :meth:`solve_all` undoes it."""
+        if float(x_load) != 0.0 or not self._panel_sum(nf):
+            return False
+        self._solved = [c // 2 == 0 for c in range(len(self.modes.classes))]  # n even
+        return True
+
+    def solve_all(self) -> None:
+        """Solve every class again (:meth:`solve_only` undone) and forget the solutions
+        kept from the restricted solves."""
+        self._solved = [True] * len(self.modes.classes)
+        self._line_cache = {}
+        self._unit_cache = None
 
     def solve_chunks(self, frequency: np.ndarray, rhs: np.ndarray):
         """Yield ``(slice, q, s)`` per frequency chunk for the modal loads ``rhs`` (nm, nr).
@@ -343,8 +385,8 @@ class SlabGround:
             gammas = self.mobilities(f)
             q = np.zeros((f.size, self.modes.count, rhs.shape[1]), dtype=complex)
             s = np.zeros_like(q)
-            for idx, gamma in zip(self.modes.classes, gammas, strict=True):
-                if idx.size == 0:
+            for idx, gamma, solved in zip(self.modes.classes, gammas, self._solved, strict=True):
+                if idx.size == 0 or gamma is None or not solved:
                     continue
                 cols = np.flatnonzero(np.any(rhs[idx] != 0, axis=0))
                 if cols.size == 0:
