@@ -504,19 +504,29 @@ def receiver_transforms(
     quadrature: RadialQuadrature,
     points: np.ndarray,
     angular_factor: float = 1.0,
+    classes: Sequence[bool] | None = None,
 ) -> np.ndarray:
     """``B_li = int Phi^_i(k_l, t) exp(-i k_l (x cos t + y sin t)) dt`` [m^2], (npts, nnodes, nm).
 
     ``points`` (npts, 2) [m] from the slab centre; the ground displacement there is
     ``w = sum_l c_l(f) sum_i B_li s_i``. Trapezoidal rule on the full circle; the
-    separable mode transforms make it ``Xt diag(e) Yt^T`` per node.
+    separable mode transforms make it ``Xt diag(e) Yt^T`` per node. ``classes`` as in
+    :func:`overlap_matrices`: the modes of a class left out get zeros.
     """
     points = np.atleast_2d(np.asarray(points, dtype=float))
     half_diag = 0.5 * float(np.hypot(modes.length, modes.width))
-    phase = mode_phase(modes.n) * mode_phase(modes.m)
-    n_all = np.arange(int(modes.n.max()) + 1)
-    m_all = np.arange(int(modes.m.max()) + 1)
-    out = np.empty((points.shape[0], quadrature.k.size, modes.count), dtype=complex)
+    wanted = [True] * len(modes.classes) if classes is None else list(classes)
+    chosen = [idx for idx, w in zip(modes.classes, wanted, strict=True) if w]
+    picked = np.sort(np.concatenate(chosen)) if chosen else np.zeros(0, dtype=int)
+    every = picked.size == modes.count
+    n, m = modes.n[picked], modes.m[picked]
+    phase = mode_phase(n) * mode_phase(m)
+    n_all, m_all = np.unique(n), np.unique(m)  # all of 0..max when every mode is wanted
+    rows, cols = np.searchsorted(n_all, n), np.searchsorted(m_all, m)
+    shape = (points.shape[0], quadrature.k.size, modes.count)
+    out = np.empty(shape, dtype=complex) if every else np.zeros(shape, dtype=complex)
+    if picked.size == 0:
+        return out
     radius = half_diag + float(np.hypot(points[:, 0], points[:, 1]).max())
     for nodes, k_top in _panel_batches(quadrature):
         nt = 4 * angular_points(k_top, radius, angular_factor)
@@ -530,5 +540,8 @@ def receiver_transforms(
             # (G, nx, ny): the real and imaginary parts as two real products
             sep = np.empty((k.shape[0], xt.shape[1], yt.shape[2]), dtype=complex)
             sep.real, sep.imag = (xt * e.real[:, None, :]) @ yt, (xt * e.imag[:, None, :]) @ yt
-            out[p, nodes] = phase * sep[:, modes.n, modes.m]
+            if every:
+                out[p, nodes] = phase * sep[:, rows, cols]
+            else:
+                out[p, nodes[:, None], picked[None, :]] = phase * sep[:, rows, cols]
     return out

@@ -244,7 +244,8 @@ class SlabGround:
         and radial nodes, and their radial weights evaluated so far (the columns of its
         nodes), unless it holds its own: each entry is the same angular sum
         (``mobility.receiver_transforms``: the panels' angular grids depend on the
-        distance and the panel only), each weight the same panel's integral."""
+        distance and the panel only), each weight the same panel's integral. The classes
+        this level left out (:meth:`solve_only`) ``coarse`` computes for itself."""
         if self._receiver_cache is None or coarse._receiver_cache is not None:
             return
         if coarse.discretisation.panel_factor != self.discretisation.panel_factor:
@@ -263,7 +264,17 @@ class SlabGround:
         pos = mode_positions(coarse.modes.n, coarse.modes.m, self.modes.n, self.modes.m)
         if pos is None:
             return
-        coarse._receiver_cache = (key, coarse_quad, np.take(b[:, :nk], pos, axis=2))
+        lent = np.take(b[:, :nk], pos, axis=2)
+        missing = [not solved for solved in self._solved]
+        if any(missing):  # the classes this level left out (solve_only): coarse's own
+            off = np.frombuffer(key).reshape(-1, 2)
+            own = receiver_transforms(
+                coarse.modes, coarse_quad, off, coarse.discretisation.angular_factor, missing
+            )
+            for idx, left_out in zip(coarse.modes.classes, missing, strict=True):
+                if left_out:
+                    lent[:, :, idx] = own[:, :, idx]
+        coarse._receiver_cache = (key, coarse_quad, lent)
         coarse._receiver_weights = {
             z: w.nested(coarse_quad, coarse.kernel) for z, w in self._receiver_weights.items()
         }
@@ -365,6 +376,7 @@ class SlabGround:
         self._solved = [True] * len(self.modes.classes)
         self._line_cache = {}
         self._unit_cache = None
+        self._receiver_cache = None  # the omitted classes' transforms are zeros
 
     def solve_chunks(self, frequency: np.ndarray, rhs: np.ndarray):
         """Yield ``(slice, q, s)`` per frequency chunk for the modal loads ``rhs`` (nm, nr).
@@ -462,7 +474,9 @@ class SlabGround:
         key = np.ascontiguousarray(off, dtype=float).tobytes()
         if self._receiver_cache is None or self._receiver_cache[0] != key:
             quad = self._receiver_quadrature(off)
-            b = receiver_transforms(self.modes, quad, off, self.discretisation.angular_factor)
+            b = receiver_transforms(
+                self.modes, quad, off, self.discretisation.angular_factor, self._solved
+            )
             self._receiver_cache = (key, quad, b)
             self._receiver_weights = {}
         return self._receiver_cache[1], self._receiver_cache[2]
