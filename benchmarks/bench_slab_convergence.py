@@ -3,8 +3,11 @@
 Default mode, for the tram scenarios: the plain model (no check) solved on its internal
 grid with the receivers (what the result's series need), then the check alone
 (``solver.slab_ground.convergence.converge``: the levels, the outputs at the check
-frequencies, refinements), with its summary. CPU seconds (``time.process_time``), so the
-figures mean something on a loaded machine; state ``uptime`` beside them.
+frequencies, refinements), with its summary, and beside it the check with every parity
+class solved at the refined level (``SlabGround.solve_only`` off: a load at the slab
+centre excites only the x-even classes) and how far its convergence figures are. CPU
+seconds (``time.process_time``), so the figures mean something on a loaded machine;
+state ``uptime`` beside them.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_slab_convergence.py [--profile]
 
@@ -72,9 +75,20 @@ def check_only(names, profile: bool) -> None:
         if prof:
             prof.disable()
         t_check = time.process_time() - t0
+        every, t_every = _every_class(sc)
+        moved = max(
+            (
+                abs(v - every.convergence[k]) / abs(v) if v else abs(every.convergence[k])
+                for k, v in checked.convergence.items()
+                if isinstance(v, float)
+            ),
+            default=0.0,
+        )
         print(
             f"{name}: plain model + internal solve {t_plain:.1f} s CPU "
-            f"({plain.modes.count} modes); check {t_check:.1f} s CPU"
+            f"({plain.modes.count} modes); check {t_check:.1f} s CPU, with every parity "
+            f"class solved at the check level (no SlabGround.solve_only) {t_every:.1f} s; "
+            f"largest relative difference of the convergence figures {moved:.1e}"
         )
         for k, v in checked.convergence.items():
             print(f"  {k}: {v}")
@@ -82,6 +96,21 @@ def check_only(names, profile: bool) -> None:
             print(f"  warning: {w}")
         if prof:
             pstats.Stats(prof).sort_stats("cumulative").print_stats(18)
+
+
+def _every_class(scenario):
+    """The checked model and its CPU [s] with ``SlabGround.solve_only`` off: the refined
+    level solves every parity class (the plain reference of the symmetric load's cut)."""
+    from solver.slab_ground.slab import SlabGround
+
+    real = SlabGround.solve_only
+    SlabGround.solve_only = lambda self, x_load, nf: False  # type: ignore[method-assign]
+    try:
+        t0 = time.process_time()
+        model = build_slab_on_ground(scenario)
+        return model, time.process_time() - t0
+    finally:
+        SlabGround.solve_only = real  # type: ignore[method-assign]
 
 
 # -- whole scenarios by stage ----------------------------------------------------------

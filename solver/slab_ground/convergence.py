@@ -207,7 +207,12 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
     (its modes and radial panels the refined level's first ones), so it takes its
     angular overlaps, receiver transforms and the check frequencies' radial weights from
     the refined level's (the same values: ``SlabGround.lend_overlaps``,
-    ``lend_receivers``, ``lend_weights``) instead of computing them again.
+    ``lend_receivers``, ``lend_weights``) instead of computing them again. Every output
+    of the check comes from the rail load at ``x0``: at the slab centre (``x0 = 0``) that
+    load is symmetric and excites no x-odd mode, so a refined level whose mobilities are
+    summed panel by panel solves only the x-even classes (``SlabGround.solve_only``, the
+    same outputs to round-off; measured bitwise on the stiff tram), and solves every
+    class again once adopted (``SlabGround.solve_all``).
     """
     f, band_idx, members = check_bands(frequency_grid)
     points = np.asarray(points, dtype=float)
