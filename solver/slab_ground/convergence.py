@@ -207,7 +207,12 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
     (its modes and radial panels the refined level's first ones), so it takes its
     angular overlaps, receiver transforms and the check frequencies' radial weights from
     the refined level's (the same values: ``SlabGround.lend_overlaps``,
-    ``lend_receivers``, ``lend_weights``) instead of computing them again.
+    ``lend_receivers``, ``lend_weights``) instead of computing them again. Every output
+    of the check comes from the rail load at ``x0``: at the slab centre (``x0 = 0``) that
+    load is symmetric and excites no x-odd mode, so a refined level whose mobilities are
+    summed panel by panel solves only the x-even classes (``SlabGround.solve_only``, the
+    same outputs to round-off; measured bitwise on the stiff tram), and solves every
+    class again once adopted (``SlabGround.solve_all``).
     """
     f, band_idx, members = check_bands(frequency_grid)
     points = np.asarray(points, dtype=float)
@@ -234,6 +239,10 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
         # the coarse ones (the same sums: SlabGround.lend_overlaps, lend_receivers,
         # lend_weights)
         probe.lend_overlaps(model.base)
+        # the outputs all come from the rail load at x0: a symmetric one (x0 = 0) needs
+        # only the classes it excites (SlabGround.solve_only; the coarse level computes
+        # the other classes' overlaps itself)
+        restricted = probe.solve_only(x0, f.size)
         values_next = outputs(check, f, x0, points, exact=True)
         probe.lend_overlaps(None)
         probe.lend_receivers(model.base)
@@ -245,6 +254,9 @@ def converge(make_model, d: Discretisation, frequency_grid, x0: float, points, n
             break
         # adopt the finer level (built for the check): the same pair estimates its error
         model, values, d = check, values_next, d_next
+        if restricted:  # its series need every class, its exact solves are partial
+            model.base.solve_all()
+            model.forget_exact()
         refinements += 1
         _adopted(record, model, r2)
         if record["estimate"] <= THRESHOLD_DB:
