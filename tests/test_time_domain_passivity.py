@@ -46,6 +46,24 @@ def _two_port(ratio):
     return poles, f, exact, taps
 
 
+def _direct_transform(taps, frequency):
+    """``H_ij(f) = sum_m taps_ij[m] exp(-i 2 pi f m dt)`` (nw, nw, L) at ``frequency``
+    [Hz], (nf, nw, nw): the direct sums, independently of the solver's transform, with
+    ``exp(-i theta m)`` for ``m = q B + r`` as ``exp(-i theta q B) exp(-i theta r)`` (the
+    same sums; tables of nf x (L/B + B) exponentials instead of nf x L)."""
+    nw, _, n_taps = taps.shape
+    block = int(np.ceil(np.sqrt(n_taps)))
+    n_q = -(-n_taps // block)
+    padded = np.zeros((nw * nw, n_q * block))
+    padded[:, :n_taps] = taps.reshape(nw * nw, n_taps)
+    theta = 2 * np.pi * np.asarray(frequency, dtype=float)[:, None] * DT
+    inner = np.exp(-1j * theta * np.arange(block))  # (nf, B)
+    outer = np.exp(-1j * theta * block * np.arange(n_q))  # (nf, Q)
+    # sum_q outer[f, q] sum_r inner[f, r] taps[q B + r]
+    partial = np.einsum("fr,kqr->fkq", inner, padded.reshape(nw * nw, n_q, block))
+    return np.einsum("fq,fkq->fk", outer, partial).reshape(-1, nw, nw)
+
+
 def _free_decay_work(taps, signs, n_extra=3000):
     """Cumulative trapezoidal work [J] of force pulses (20 kN half sines, 40 steps, the
     given signs) on the kernels (nw, nw, L) and what follows them."""
@@ -71,7 +89,7 @@ def test_hermitian_part_of_a_symmetric_two_port():
     ``0.2 sin(w dt) |Im a|``."""
     poles, f, exact, taps = _two_port(1.2)
     freq, lam = pv.largest_eigenvalue(taps, DT)
-    h = taps[0, 0, 0] @ np.exp(-2j * np.pi * np.outer(np.arange(taps.shape[-1]), freq) * DT)
+    h = _direct_transform(taps[:, :, 0], freq)[:, 0, 0]
     p = pv.kernel_transform(taps, freq[:5], DT)[:, 0, 0, 0]
     np.testing.assert_allclose(p, h[:5], rtol=1e-12)  # the FFT grid and direct sums agree
     sin = np.sin(2 * np.pi * freq * DT)
@@ -98,7 +116,7 @@ def test_enforcement_makes_the_two_port_passive():
     assert report.before == pytest.approx(lam0.max() / peak, rel=1e-12)
     rng = np.random.default_rng(3)
     check = np.sort(rng.uniform(0.0, 0.5 / DT, 20000))
-    h = pv.kernel_transform(fixed, check, DT)[..., 0]
+    h = _direct_transform(fixed[:, :, 0], check)
     lam, _ = pv.hermitian_eigen(h)
     assert np.max(np.sin(2 * np.pi * check * DT) * lam[:, -1]) <= pv.TOLERANCE * peak
     assert 0.05 < report.change < 0.15
