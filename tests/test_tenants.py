@@ -156,16 +156,36 @@ def _cli(*args: str, data_dir) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=60)  # fmt: skip
 
 
-def test_cli_keys_store_only_hashes_and_serve_refuses_public_address(tmp_path):
+def _cli_in_process(capsys, *args: str, data_dir) -> subprocess.CompletedProcess:
+    """``railvib ARGS`` as :func:`_cli` runs it, in this process (main's return value is
+    the console script's exit status), without an interpreter start and the imports
+    (~0.7 s of CPU each): the settings read with ``RAILVIB_DATA_DIR`` set to
+    ``data_dir``, and read afresh again afterwards."""
+    capsys.readouterr()
+    with pytest.MonkeyPatch.context() as env:
+        env.setenv("RAILVIB_DATA_DIR", str(data_dir))
+        get_settings.cache_clear()
+        try:
+            code = main(list(args))
+        finally:
+            get_settings.cache_clear()
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(["railvib", *args], code, out, err)
+
+
+def test_cli_keys_store_only_hashes_and_serve_refuses_public_address(tmp_path, capsys):
+    """``keys create`` and the refused ``serve`` as processes of the command (the key
+    alone on stdout, the data directory from the environment, the exit statuses);
+    ``keys list`` and ``keys revoke`` on the same database in this process."""
     made = _cli("keys", "create", "erin", data_dir=tmp_path)
     assert made.returncode == 0, made.stderr
     key = made.stdout.strip()
     assert key.startswith("rvk_") and len(key) > 40
-    listing = _cli("keys", "list", data_dir=tmp_path).stdout
+    listing = _cli_in_process(capsys, "keys", "list", data_dir=tmp_path).stdout
     assert "erin" in listing and key not in listing and key[:12] in listing
     raw = sqlite3.connect(tmp_path / "railvib.db").execute("SELECT * FROM api_keys").fetchall()
     assert key not in repr(raw)
-    revoked = _cli("keys", "revoke", key[:12], data_dir=tmp_path)
+    revoked = _cli_in_process(capsys, "keys", "revoke", key[:12], data_dir=tmp_path)
     assert revoked.returncode == 0 and "erin" in revoked.stdout
     raw = sqlite3.connect(tmp_path / "railvib.db").execute("SELECT revoked_at FROM api_keys")
     assert raw.fetchone()[0] is not None
