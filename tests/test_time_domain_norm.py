@@ -10,6 +10,8 @@ against ~0.1 mm of static approach, so the dynamic force's RMS ratio NORM / Hert
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -70,11 +72,15 @@ def test_norm_result_carries_the_roughness_used(runs):
 
 
 @reads_runs
-@pytest.mark.slow(cpu_s=3.6)
 def test_frequency_domain_contact_filter_lowers_the_force_by_the_filter(runs):
-    # without the filter: the module's Hertz run, the same scenario (_scenario("hertz"))
+    # without the filter: the module's Hertz run, the same scenario (_scenario("hertz"));
+    # with it, the frequency-domain interaction alone (the core of solver.chain.run, which
+    # writes the band and the semi-axis before the time-domain step that reads neither)
     plain = runs["hertz"].get("contact_force.third_octave")
-    filt_run = run(_scenario("hertz", contact_filter=True))
+    with_filter = _scenario("hertz", contact_filter=True)
+    td = dataclasses.replace(with_filter.analysis.time_domain, enabled=False)
+    analysis = dataclasses.replace(with_filter.analysis, time_domain=td)
+    filt_run = run(dataclasses.replace(with_filter, analysis=analysis))
     filt = filt_run.get("contact_force.third_octave")
     a = filt_run.summary["contact_filter_semi_axis_m"]
     h_db = 20 * np.log10(abs(float(amplitude_filter(2 * np.pi / WAVELENGTH, a))))
