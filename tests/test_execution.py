@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import socket
 import subprocess
-import sys
 import threading
 from datetime import timedelta
 
@@ -56,8 +55,13 @@ def _session(settings):
 
 
 def _job(settings, **fields) -> str:
+    """A queued job (or with ``fields``) of FAST, frequency domain only, every 10 Hz as
+    tests/test_batches.py's ``small()``: what is checked here is the job's life (claims,
+    attempts, the result stored or not), which no grid changes; a solver run of it costs
+    0.03 s of CPU instead of the shared scenario's 0.19 s (2 Hz, 10-3000 Hz)."""
     si = load_si(FAST)
     si["analysis"]["time_domain"] = {"enabled": False}
+    si["analysis"]["frequency"]["step"] = 10.0
     with _session(settings) as db:
         job = create_job(db=db, scenario_si=si)
         for k, v in fields.items():
@@ -72,7 +76,8 @@ def _row(settings, job_id):
 
 
 def _dead_pid() -> int:
-    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    """The PID of a process of this host that has ended (``true``: no interpreter start)."""
+    p = subprocess.Popen(["true"])
     p.wait()
     return p.pid
 
@@ -80,7 +85,7 @@ def _dead_pid() -> int:
 @pytest.fixture(scope="module")
 def live_pid():
     """Another live process of this host (a claim by it looks like a busy worker)."""
-    p = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+    p = subprocess.Popen(["sleep", "600"])
     yield p.pid
     p.kill()
     p.wait()
