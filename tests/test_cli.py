@@ -39,9 +39,11 @@ def cli(capsys, *args: str) -> tuple[int, str, str]:
     return code, out, err
 
 
-def test_validate_ok_and_invalid(tmp_path):
-    r = railvib("validate", str(SCENARIOS / "tram_slab_soft_ground.json"))
-    assert r.returncode == 0, r.stderr
+def test_validate_ok_and_invalid(tmp_path, capsys):
+    """The valid file in this process, the invalid one through the installed command (its
+    exit status and the fields on stderr)."""
+    code, _, err = cli(capsys, "validate", str(SCENARIOS / "tram_slab_soft_ground.json"))
+    assert code == 0, err
     doc = load_raw("ballasted_two_layer_continuous")
     doc["vehicle"]["wheelset_mass"] = -1
     doc["track"]["rail"]["area"] = "76 cm^3"
