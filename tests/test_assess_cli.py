@@ -213,16 +213,14 @@ def test_other_failure_exits_1(tmp_path, capsys):
     assert code == 1 and "error" in err
 
 
-def test_subprocess(tmp_path):
-    """``python -m app.assess`` as a user runs it: 0 and the table on success, 2 on a bad
-    file."""
+def test_subprocess(tmp_path, capsys):
+    """``python -m app.assess`` as a user runs it: 2 on a bad file, the process's exit
+    status being main's (its 0 and the table on success, in this process: one
+    interpreter start, ~0.7 s of CPU, fewer)."""
     good = _write(tmp_path / "g.csv", "time,v", _good_rows(2000))
-    run = subprocess.run(
-        [sys.executable, "-m", "app.assess", str(good), "--quantity", "velocity"],
-        capture_output=True, text=True, cwd=ROOT, timeout=300,
-    )  # fmt: skip
-    assert run.returncode == 0, run.stderr
-    assert "vdb_max" in run.stdout
+    code, out, err = _run([good, "--quantity", "velocity"], capsys)
+    assert code == 0, err
+    assert "vdb_max" in out
     bad = _write(tmp_path / "b.csv", "time,v", ["0,1", "0.001,x"])
     run = subprocess.run(
         [sys.executable, "-m", "app.assess", str(bad), "--quantity", "velocity"],
