@@ -10,8 +10,10 @@ import sys
 from tests.conftest import ROOT
 
 
-def _imports(path) -> set[str]:
-    tree = ast.parse(path.read_text(encoding="utf-8"))
+def _imports(path, tree=None) -> set[str]:
+    """The absolute imports of the file at ``path`` (of ``tree``, its parse, if given)."""
+    if tree is None:
+        tree = ast.parse(path.read_text(encoding="utf-8"))
     names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -75,10 +77,8 @@ def _module_graph(package: str) -> dict[str, set[str]]:
     }
     graph: dict[str, set[str]] = {}
     for name, path in files.items():
-        deps = set()
-        for imported in _imports(path):
-            deps.add(imported)
-        tree = ast.parse(path.read_text(encoding="utf-8"))
+        tree = ast.parse(path.read_text(encoding="utf-8"))  # once per file
+        deps = _imports(path, tree)
         for node in ast.walk(tree):  # `from solver.x import y` where y is a module
             if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
                 deps |= {f"{node.module}.{a.name}" for a in node.names}
