@@ -118,7 +118,13 @@ def test_cancel_a_queued_or_running_job(service):
 
 def test_a_job_the_broker_lost_is_sent_again_by_the_sweep(service):
     """A committed job whose message never reached the broker (a send that failed, or a
-    broker restarted without persistence) must still run: the sweep re-sends it."""
+    broker restarted without persistence) must still run: the sweep re-sends it.
+
+    The job is committed as it would look ``RAILVIB_QUEUED_STALE_S`` after its submit
+    (created that long ago, never enqueued): the service's beat finds it at its next
+    sweep instead of the test first waiting the stale time out (3 s on each stack)."""
+    from datetime import timedelta
+
     from app.config import Settings
     from app.db import session_scope
     from app.schema import validate
@@ -128,8 +134,12 @@ def test_a_job_the_broker_lost_is_sent_again_by_the_sweep(service):
         "data_dir": service.env["RAILVIB_DATA_DIR"],
         "database_url": service.env.get("RAILVIB_DATABASE_URL"),
     }).sqlalchemy_url  # fmt: skip
+    stale = timedelta(seconds=float(service.env["RAILVIB_QUEUED_STALE_S"]))
     with session_scope(url) as db:
-        job_id = create_job(db=db, scenario_si=validate(fresh()).to_si()).id  # no message sent
+        job = create_job(db=db, scenario_si=validate(fresh()).to_si())  # no message sent
+        assert job.enqueued_at is None  # the sweep goes by its creation time
+        job.created_at -= stale
+        job_id = job.id
     with service.client() as c:
         job = wait_for(c, job_id, timeout=120)
         assert job["status"] == "succeeded", job.get("error")
