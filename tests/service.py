@@ -54,6 +54,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+#: the period of :meth:`Service.start`'s readiness polls [s]
+START_POLL_S = 0.1
+
+
 class Service:
     """``railvib serve`` on a free port with its own data directory and settings."""
 
@@ -105,7 +109,9 @@ class Service:
         )
         deadline = time.monotonic() + timeout
         # one client for all the polls: each ``httpx.get`` builds a client and its SSL
-        # context (~28 ms of CPU), ~15 of them in a start of 5 s
+        # context (~28 ms of CPU). Polled every START_POLL_S: until uvicorn listens a poll
+        # is a refused connection, then a /health the API answers 503 until the worker's
+        # first heartbeat (the last to be ready, ~0.3 s after the API)
         with httpx.Client(timeout=2, verify=ssl_context()) as client:
             while time.monotonic() < deadline:
                 if self.proc.poll() is not None:
@@ -115,7 +121,7 @@ class Service:
                         return self
                 except httpx.HTTPError:
                     pass
-                time.sleep(0.3)
+                time.sleep(START_POLL_S)
         raise RuntimeError(f"service not healthy in {timeout} s: {self.read_log()[-3000:]}")
 
     def hold(self) -> None:
@@ -154,10 +160,13 @@ class Service:
 
 
 #: polls of :func:`wait_for`: the first after FIRST_POLL_S, each next one GROWTH times later,
-#: at most MAX_POLL_S apart. A status request costs the service's API ~5-10 ms of CPU: a
-#: fixed 0.1 s poll of a 100 s scenario cost ~10 s of CPU, the backoff ~0.5 s, while a job
-#: that ends within a second is still seen within ~0.1 s of its end.
-FIRST_POLL_S, GROWTH, MAX_POLL_S = 0.05, 1.25, 1.0
+#: at most MAX_POLL_S apart. A job is seen on average half a pause after its end, and the
+#: pause after t s of waiting is about (GROWTH - 1) t: 1.25 and 1 s had the tests of the
+#: service's own jobs (2-5 s each) idle ~0.3-0.5 s past each end. A status request costs
+#: ~1.0-1.4 ms of the API's CPU and ~0.8 ms of the test's (a light job's status, 200
+#: requests, load ~4): a 3 s wait makes 21 polls (13 before, +16 ms of CPU), a 100 s
+#: scenario 216 (110, +0.2 s of CPU of its ~30 s).
+FIRST_POLL_S, GROWTH, MAX_POLL_S = 0.05, 1.1, 0.5
 
 
 def wait_for(client: httpx.Client, job_id: str, timeout: float = 240.0, until=None) -> dict:
