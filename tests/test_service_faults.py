@@ -84,7 +84,7 @@ def test_sigterm_requeues_the_running_job_at_once(tmp_path):
     """With a drain bound shorter than the job, serve stops at the bound and the job is
     back in the queue: the next start runs it at once (it waited ~68 s before). Without
     a beat, so no sweep: only the requeue's own send can start the job again."""
-    env = {"RAILVIB_DRAIN_TIMEOUT_S": "0.5", "RAILVIB_RUNNING_STALE_S": "120"}
+    env = {"RAILVIB_DRAIN_TIMEOUT_S": "0.2", "RAILVIB_RUNNING_STALE_S": "120"}
     svc = Service(tmp_path, env, args=("--no-beat",)).start()
     svc.hold()  # the job stays running through the stop; released after the restart
     with svc.client() as c:
