@@ -59,6 +59,10 @@ def test_the_first_figure_queues_the_others_and_a_killed_pool_is_replaced(tmp_pa
         pool = app.state.figures._pool
         for pid in list(pool._processes):
             os.kill(pid, signal.SIGKILL)
-        time.sleep(0.5)
+        # until the executor's manager thread has seen the deaths (a fixed 0.5 s before)
+        deadline = time.monotonic() + 30
+        while not pool._broken:
+            assert time.monotonic() < deadline, "the killed pool was not found broken"
+            time.sleep(0.01)
         fresh = client.get(f"/v1/jobs/{job_id}/plots/s1.receptance.svg")
         assert fresh.status_code == 200 and b"<svg" in fresh.content
