@@ -149,8 +149,8 @@ class ContactLaw(NamedTuple):
 class State(NamedTuple):
     """Carried and filled in place: vehicle state ``z``, last dynamic forces ``u_prev``;
     ``force``, ``wheel``, ``rail`` (nw, N) and the force split ``u1 = w1 F``,
-    ``u2 = w2 F`` over the two kernel positions; ``roots`` (2, nw) the Hertz roots
-    ``sqrt(delta)`` [m^0.5] of the last two steps (0: no contact, or not Hertz)."""
+    ``u2 = w2 F`` over the two kernel positions; ``roots`` (3, nw) the Hertz roots
+    ``sqrt(delta)`` [m^0.5] of the last three steps (0: no contact, or not Hertz)."""
 
     z: np.ndarray
     u_prev: np.ndarray
@@ -187,8 +187,12 @@ def _solve_contact(a, c, p0, contact, c_h, k_lin, delta0, guess):
     extrapolation of the last steps' roots) when it is positive and ``guess^2`` within
     a factor 4 of ``target``, else from ``s = sqrt(target)``. From the right of the root (``g > 0``)
     Newton decreases monotonically to it; from the left its first step lands right of
-    the root (convexity), and from there on it is monotone. Stops when the change of
-    ``delta`` (``~2 s ds``) is below ``1e-15 target + 1e-18`` m.
+    the root (convexity), and from there on it is monotone. Its error after a step of
+    ``ds`` is ``e' = g''(xi) / (2 g'(s)) e^2 <= e^2 / s`` (``g''/(2 g') =
+    (1 + 3 c C_H s) / (s (2 + 3 c C_H s))``; ``e ~ ds`` once converging), so the change of
+    ``delta = s^2`` still to come, ``~2 s e'``, is at most ``~2 ds^2``: it stops when that
+    is below ``1e-15 target + 1e-18`` m (the step that would only confirm it is not taken;
+    about 2 iterations a step from the extrapolated guess instead of 3).
     """
     if contact == 1:
         return k_lin * (a - delta0) / (1.0 + k_lin * c), 0, 0.0
@@ -203,7 +207,7 @@ def _solve_contact(a, c, p0, contact, c_h, k_lin, delta0, guess):
         s2 = s * s
         step = (s2 + cc * s2 * s - target) / (2.0 * s + 3.0 * cc * s2)
         s -= step
-        if abs(step) * 2.0 * s <= tol:
+        if 2.0 * step * step <= tol:
             return c_h * s * s * s - p0, 0, s
     return c_h * s * s * s - p0, 1, s
 
@@ -440,11 +444,12 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
             known[i] = wheel_rest[i] + zpred[cdofs[i]] - wr + roughness[i, n]
         for i in range(nw):
             f[i] = u_prev[i]
-            # the Hertz root extrapolated from the last two steps (the first sweep's
-            # Newton start; later sweeps start from the sweep before)
-            s_now[i] = roots[0, i]
-            if roots[0, i] > 0.0 and roots[1, i] > 0.0:
-                s_now[i] = 2.0 * roots[0, i] - roots[1, i]
+            # the Hertz root extrapolated from the last three steps, quadratically (the
+            # first sweep's Newton start; later sweeps start from the sweep before)
+            r0, r1, r2 = roots[0, i], roots[1, i], roots[2, i]
+            s_now[i] = r0
+            if r0 > 0.0 and r1 > 0.0:
+                s_now[i] = 3.0 * (r0 - r1) + r2 if r2 > 0.0 else 2.0 * r0 - r1
         for _sweep in range(100):
             change = 0.0
             for i in range(nw):
@@ -462,7 +467,7 @@ def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: V
         _advance(zpred, g1_t, f, z)
         for i in range(nw):
             u_prev[i] = f[i]
-            roots[1, i], roots[0, i] = roots[0, i], s_now[i]
+            roots[2, i], roots[1, i], roots[0, i] = roots[1, i], roots[0, i], s_now[i]
             force[i, n] = f[i]
             u1[i, n] = w1[i, n] * f[i]
             u2[i, n] = w2[i, n] * f[i]
@@ -486,7 +491,7 @@ def _empty(problem: Problem) -> State:
     nw, n = problem.n_wheels, problem.n_steps
     ns = problem.phi.shape[0]
     return State(
-        np.zeros(ns), np.zeros(nw), *(np.zeros((nw, n)) for _ in range(5)), np.zeros((2, nw))
+        np.zeros(ns), np.zeros(nw), *(np.zeros((nw, n)) for _ in range(5)), np.zeros((3, nw))
     )
 
 
