@@ -62,54 +62,100 @@ def fft_plan(n: int) -> FftPlan:
 @numba.njit(cache=True, nogil=True)
 def _cfft(re, im, plan, sign):
     """In-place complex FFT of length ``n`` of ``re + i im`` (unscaled; ``sign`` 1.0 the
-    forward transform, -1.0 the inverse, with the conjugate twiddles). The two first
-    stages have the twiddles 1 and -i (i for the inverse) and no products; later stages
-    run over contiguous halves. (``sign`` a float, not a bool: a bool argument is typed
-    as a literal, and each direction would be compiled apart, ~2.3 s of CPU each.)"""
-    rev, tw_re = plan.rev, plan.tw_re
-    tw_im = plan.tw_im_inv if sign < 0.0 else plan.tw_im
-    n = re.size
-    for i in range(n):
+    forward transform, -1.0 the inverse, with the conjugate twiddles): the bit-reversal
+    permutation, then :func:`_cfft_permuted`. (``sign`` a float, not a bool: a bool
+    argument is typed as a literal, and each direction would be compiled apart, ~2.3 s
+    of CPU each.)"""
+    rev = plan.rev
+    for i in range(re.size):
         j = rev[i]
         if j > i:
             re[i], re[j] = re[j], re[i]
             im[i], im[j] = im[j], im[i]
-    for a in range(0, n, 2):
-        tr, ti = re[a + 1], im[a + 1]
-        re[a + 1] = re[a] - tr
-        im[a + 1] = im[a] - ti
-        re[a] += tr
-        im[a] += ti
-    if n >= 4:
-        for a in range(0, n, 4):
-            tr, ti = re[a + 2], im[a + 2]
-            re[a + 2] = re[a] - tr
-            im[a + 2] = im[a] - ti
-            re[a] += tr
-            im[a] += ti
-            # w = -i (forward): w (x + i y) = y - i x
-            tr, ti = sign * im[a + 3], -sign * re[a + 3]
-            re[a + 3] = re[a + 1] - tr
-            im[a + 3] = im[a + 1] - ti
-            re[a + 1] += tr
-            im[a + 1] += ti
+    _cfft_permuted(re, im, plan, sign)
+
+
+@numba.njit(cache=True, nogil=True)
+def _cfft_permuted(re, im, plan, sign):
+    """The butterflies of :func:`_cfft` on input already in bit-reversed order (the
+    callers write it there as they fill ``re``, ``im``: no permutation pass).
+
+    Radix 2 arithmetic, two stages to a pass over the data: the stages of half-length
+    ``h`` and ``2 h`` on the four points ``k, k + h, k + 2h, k + 3h`` of each group of
+    ``4 h`` (stage ``h`` pairs ``(k, k + h)`` and ``(k + 2h, k + 3h)`` with twiddle
+    ``tw[h + k]``, stage ``2 h`` pairs ``(k, k + 2h)`` with ``tw[2h + k]`` and
+    ``(k + h, k + 3h)`` with ``tw[3h + k]``), each value kept in registers between the
+    two: the very operations of one stage after the other (the same results to the
+    bit), in half the passes. The two first stages have the twiddles 1 and -i (i for
+    the inverse) and no products."""
+    tw_re = plan.tw_re
+    tw_im = plan.tw_im_inv if sign < 0.0 else plan.tw_im
+    n = re.size
+    if n == 2:
+        tr, ti = re[1], im[1]
+        re[1] = re[0] - tr
+        im[1] = im[0] - ti
+        re[0] += tr
+        im[0] += ti
+        return
+    for a in range(0, n, 4):
+        r0, i0, r1, i1 = re[a], im[a], re[a + 1], im[a + 1]
+        r2, i2, r3, i3 = re[a + 2], im[a + 2], re[a + 3], im[a + 3]
+        s0r, s0i, s1r, s1i = r0 + r1, i0 + i1, r0 - r1, i0 - i1
+        s2r, s2i, s3r, s3i = r2 + r3, i2 + i3, r2 - r3, i2 - i3
+        re[a], im[a] = s0r + s2r, s0i + s2i
+        re[a + 2], im[a + 2] = s0r - s2r, s0i - s2i
+        # w = -i (forward): w (x + i y) = y - i x
+        tr, ti = sign * s3i, -sign * s3r
+        re[a + 1], im[a + 1] = s1r + tr, s1i + ti
+        re[a + 3], im[a + 3] = s1r - tr, s1i - ti
     h = 4
     while h < n:
-        wr = tw_re[h : 2 * h]
-        wi = tw_im[h : 2 * h]
-        for start in range(0, n, 2 * h):
-            ra = re[start : start + h]
-            ia = im[start : start + h]
-            rb = re[start + h : start + 2 * h]
-            ib = im[start + h : start + 2 * h]
+        if 2 * h == n:
+            _stage(re, im, tw_re[h : 2 * h], tw_im[h : 2 * h], h)
+            break
+        w1r, w1i = tw_re[h : 2 * h], tw_im[h : 2 * h]
+        w2r, w2i = tw_re[2 * h : 3 * h], tw_im[2 * h : 3 * h]
+        w3r, w3i = tw_re[3 * h : 4 * h], tw_im[3 * h : 4 * h]
+        for start in range(0, n, 4 * h):
+            r0, i0 = re[start : start + h], im[start : start + h]
+            r1, i1 = re[start + h : start + 2 * h], im[start + h : start + 2 * h]
+            r2, i2 = re[start + 2 * h : start + 3 * h], im[start + 2 * h : start + 3 * h]
+            r3, i3 = re[start + 3 * h : start + 4 * h], im[start + 3 * h : start + 4 * h]
             for k in range(h):
-                tr = wr[k] * rb[k] - wi[k] * ib[k]
-                ti = wr[k] * ib[k] + wi[k] * rb[k]
-                rb[k] = ra[k] - tr
-                ib[k] = ia[k] - ti
-                ra[k] += tr
-                ia[k] += ti
-        h *= 2
+                a_r, a_i, b_r, b_i = r0[k], i0[k], r1[k], i1[k]
+                c_r, c_i, d_r, d_i = r2[k], i2[k], r3[k], i3[k]
+                tr = w1r[k] * b_r - w1i[k] * b_i
+                ti = w1r[k] * b_i + w1i[k] * b_r
+                b_r, b_i, a_r, a_i = a_r - tr, a_i - ti, a_r + tr, a_i + ti
+                tr = w1r[k] * d_r - w1i[k] * d_i
+                ti = w1r[k] * d_i + w1i[k] * d_r
+                d_r, d_i, c_r, c_i = c_r - tr, c_i - ti, c_r + tr, c_i + ti
+                tr = w2r[k] * c_r - w2i[k] * c_i
+                ti = w2r[k] * c_i + w2i[k] * c_r
+                r2[k], i2[k], r0[k], i0[k] = a_r - tr, a_i - ti, a_r + tr, a_i + ti
+                tr = w3r[k] * d_r - w3i[k] * d_i
+                ti = w3r[k] * d_i + w3i[k] * d_r
+                r3[k], i3[k], r1[k], i1[k] = b_r - tr, b_i - ti, b_r + tr, b_i + ti
+        h *= 4
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _stage(re, im, wr, wi, h):
+    """One radix 2 stage of half-length ``h`` (twiddles ``wr + i wi``, (h,)) in place."""
+    n = re.size
+    for start in range(0, n, 2 * h):
+        ra = re[start : start + h]
+        ia = im[start : start + h]
+        rb = re[start + h : start + 2 * h]
+        ib = im[start + h : start + 2 * h]
+        for k in range(h):
+            tr = wr[k] * rb[k] - wi[k] * ib[k]
+            ti = wr[k] * ib[k] + wi[k] * rb[k]
+            rb[k] = ra[k] - tr
+            ib[k] = ia[k] - ti
+            ra[k] += tr
+            ia[k] += ti
 
 
 @numba.njit(cache=True, nogil=True)
@@ -118,14 +164,16 @@ def rfft_padded(x, plan, out_re, out_im, work_re, work_im):
 
     ``work_re``, ``work_im`` (n,) scratch."""
     n = x.size
-    half = n // 2
-    for k in range(half):
-        work_re[k] = x[2 * k]
-        work_im[k] = x[2 * k + 1]
-    for k in range(half, n):
-        work_re[k] = 0.0
-        work_im[k] = 0.0
-    _cfft(work_re, work_im, plan, 1.0)
+    rev = plan.rev
+    # z[k] = x[2k] + i x[2k+1] (0 from k = n/2 on) at its bit-reversed place: z[rev[i]]
+    # at i, zero at the odd i (rev[i] >= n/2)
+    for i in range(0, n, 2):
+        k = rev[i]
+        work_re[i] = x[2 * k]
+        work_im[i] = x[2 * k + 1]
+        work_re[i + 1] = 0.0
+        work_im[i + 1] = 0.0
+    _cfft_permuted(work_re, work_im, plan, 1.0)
     w_re, w_im = plan.w_re, plan.w_im
     # k = 0 and k = n: Z[0] with itself, X[0] = Re Z + Im Z, X[n] = Re Z - Im Z
     out_re[0] = work_re[0] + work_im[0]
@@ -147,7 +195,9 @@ def irfft_second_half(spec_re, spec_im, plan, out, work_re, work_im):
     ``m = out.size <= n``; ``work_re``, ``work_im`` (n,) scratch."""
     n = work_re.size
     w_re, w_im = plan.w_re, plan.w_im
-    # k = 0: X[0] and X[n] real (their imaginary parts ignored)
+    rev = plan.rev
+    # k = 0: X[0] and X[n] real (their imaginary parts ignored); each E[k] + i O[k] is
+    # written at its bit-reversed place rev[k] (rev[0] = 0)
     work_re[0] = 0.5 * (spec_re[0] + spec_re[n])
     work_im[0] = 0.5 * (spec_re[0] - spec_re[n])
     for k in range(1, n):
@@ -157,9 +207,9 @@ def irfft_second_half(spec_re, spec_im, plan, out, work_re, work_im):
         dr, di = 0.5 * (xr - cr), 0.5 * (xi - ci)
         orr = dr * w_re[k] + di * w_im[k]  # O = d / W^k = d conj(W^k)
         oi = di * w_re[k] - dr * w_im[k]
-        work_re[k] = er - oi  # E + i O
-        work_im[k] = ei + orr
-    _cfft(work_re, work_im, plan, -1.0)
+        work_re[rev[k]] = er - oi  # E + i O
+        work_im[rev[k]] = ei + orr
+    _cfft_permuted(work_re, work_im, plan, -1.0)
     scale = 1.0 / n
     m = out.size
     h = n // 2
