@@ -7,9 +7,9 @@ current-step term; the wheel displacement is the vehicle's free step plus its
 current-step compliance (:mod:`solver.time_domain.vehicle_step`). The contact
 compression ``delta = w_wheel - w_rail + r`` (CONTRACT §1) then leaves one scalar
 equation per wheel, ``delta = a - c F`` with the Hertz law ``F = C_H delta^1.5`` for
-``delta > 0`` and ``F = 0`` otherwise (DESIGN §2.5), solved by Newton on
-``G(delta) = delta + c C_H delta^1.5 - a'``: ``G`` is convex and increasing for
-``c > 0``, so Newton from ``delta = a'`` converges monotonically (no safeguard needed).
+``delta > 0`` and ``F = 0`` otherwise (DESIGN §2.5), solved on
+``G(delta) = delta + c C_H delta^1.5 - a'`` (``G`` increasing for ``c > 0``), in
+``s = sqrt(delta)`` by Halley's method (:func:`_solve_contact`: no safeguard needed).
 Several wheels couple through the track's moving transfer kernels and the vehicle;
 their current-step coupling is small, and is resolved by Gauss-Seidel sweeps over the
 scalar equations.
@@ -181,33 +181,38 @@ def _solve_contact(a, c, p0, contact, c_h, k_lin, delta0, guess):
     """Dynamic force [N] for ``delta = a - c F_dyn``, Hertz or linear, a failure flag
     and the Hertz root ``s = sqrt(delta)`` [m^0.5] (0 without contact, or linear).
 
-    Hertz: Newton on ``g(s) = s^2 + c C_H s^3 - target`` in ``s = sqrt(delta)`` (the
-    module docstring's ``G`` with ``delta = s^2``: convex and increasing for ``s > 0``;
-    no square root or power per iteration), from ``guess`` [m^0.5] (the caller's
-    extrapolation of the last steps' roots) when it is positive and ``guess^2`` within
-    a factor 4 of ``target``, else from ``s = sqrt(target)``. From the right of the root (``g > 0``)
-    Newton decreases monotonically to it; from the left its first step lands right of
-    the root (convexity), and from there on it is monotone. Its error after a step of
-    ``ds`` is ``e' = g''(xi) / (2 g'(s)) e^2 <= e^2 / s`` (``g''/(2 g') =
-    (1 + 3 c C_H s) / (s (2 + 3 c C_H s))``; ``e ~ ds`` once converging), so the change of
-    ``delta = s^2`` still to come, ``~2 s e'``, is at most ``~2 ds^2``: it stops when that
-    is below ``1e-15 target + 1e-18`` m (the step that would only confirm it is not taken;
-    about 2 iterations a step from the extrapolated guess instead of 3).
+    Hertz: Halley's method on ``g(s) = s^2 + c C_H s^3 - target`` in ``s = sqrt(delta)``
+    (the module docstring's ``G`` with ``delta = s^2``: increasing and convex for
+    ``s > 0``; no square root or power per iteration), ``s -= 2 g g1 / (2 g1^2 - g g2)``
+    (``g1``, ``g2``, ``g3 = 6 c C_H`` the derivatives), from ``guess`` [m^0.5] (the
+    caller's extrapolation of the last steps' roots) when it is positive and ``guess^2``
+    within a factor 4 of ``target``, else from ``s = sqrt(target)`` (right of the root).
+    The denominator is positive for ``s > 0`` (``g g2 <= (s^2 + c C_H s^3)(2 + 6 c C_H s)
+    < 2 g1^2``), and far right of the root a step takes ``s`` to between a third and a
+    half of itself, never below zero. Convergence is cubic, ``e' = K e^3`` with
+    ``K = (g2 / (2 g1))^2 - g3 / (6 g1)`` and ``|K| <= 1 / s^2`` (``g2 / (2 g1) =
+    (1 + 3 c C_H s) / (s (2 + 3 c C_H s)) <= 1 / s``, ``0 <= g3 / (6 g1) <= 1 / (3 s^2)``);
+    with ``e ~ ds`` once converging, the change of ``delta = s^2`` still to come,
+    ``~2 s e'``, is at most ``~2 |ds|^3 / s``: it stops when that is below
+    ``1e-15 target + 1e-18`` m (one iteration in most steps from the extrapolated guess;
+    Newton, stopping on the change of its last step, took three).
     """
     if contact == 1:
         return k_lin * (a - delta0) / (1.0 + k_lin * c), 0, 0.0
     target = a + c * p0
     if target <= 0.0:
         return -p0, 0, 0.0  # loss of contact: F = 0
-    g2 = guess * guess
-    s = guess if guess > 0.0 and 0.25 * target < g2 < 4.0 * target else np.sqrt(target)
+    guess2 = guess * guess
+    s = guess if guess > 0.0 and 0.25 * target < guess2 < 4.0 * target else np.sqrt(target)
     cc = c * c_h
     tol = 1e-15 * target + 1e-18
     for _ in range(60):
         s2 = s * s
-        step = (s2 + cc * s2 * s - target) / (2.0 * s + 3.0 * cc * s2)
+        g = s2 + cc * s2 * s - target
+        g1 = 2.0 * s + 3.0 * cc * s2
+        step = 2.0 * g * g1 / (2.0 * g1 * g1 - g * (2.0 + 6.0 * cc * s))
         s -= step
-        if 2.0 * step * step <= tol:
+        if 2.0 * abs(step) * step * step <= tol * s:
             return c_h * s * s * s - p0, 0, s
     return c_h * s * s * s - p0, 1, s
 
