@@ -20,7 +20,7 @@ in the band), or exactly at the lag distances when that grid would be no coarser
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,9 +40,11 @@ from solver.time_domain.rational import (
     fit_discrete,
     zero_imag_rows,
 )
+from solver.track.periodic import COMPILED_ABOVE
 
-#: columns of the receptance evaluated per inverse FFT batch (bounds memory)
-_CHUNK = 256
+#: receptance values (frequencies x columns) per call of the track's receptances and
+#: inverse FFT batch (bounds memory: 16 MB of complex values)
+_BATCH_VALUES = 2**20
 #: lags of a fitted kernel interpolated per block (its residue rows stay in cache)
 _LAG_BLOCK = 256
 _FOUR = np.arange(4)  # the four Lagrange nodes' offsets from the base index
@@ -71,6 +73,45 @@ class KernelFamily:
     static_correction: np.ndarray
     causality: float
     truncation: float
+
+
+def position_receptances(
+    track: TrackModel,
+    frequency: np.ndarray,
+    positions: Sequence[float],
+    distances: np.ndarray,
+    grid: np.ndarray,
+) -> Iterator[tuple[int, int, np.ndarray]]:
+    """The track's receptances [m/N] at ``frequency`` [Hz] from a load at each of
+    ``positions`` [m] to the responses ``distances[d] + grid[g]`` [m] ahead of it (the
+    columns, ``d`` major): yields ``(p, start, alpha)``, ``alpha`` (nf, m) complex the
+    columns ``start .. start + m`` of position ``p``, the positions in order and each
+    one's columns in order, at most :data:`_BATCH_VALUES` values a call.
+
+    Where one position's values are too few for a periodic track's compiled lattice
+    sums (:data:`~solver.track.periodic.COMPILED_ABOVE`; below, numpy's take about
+    three times the CPU per value), several positions share one call of the track's
+    ``offset_receptances`` (the lattice solved once for them): its responses are
+    ``zeta + offsets`` instead of ``(x_load + offsets) - x_load``, a round-off apart.
+    """
+    freq = np.asarray(frequency, dtype=float)
+    offsets = (distances[:, None] + grid[None, :]).ravel()
+    per_position = max(freq.size * offsets.size, 1)
+    group = 1
+    if hasattr(track, "offset_receptances") and per_position <= COMPILED_ABOVE:
+        group = min(-(-(COMPILED_ABOVE + 1) // per_position), len(positions))
+    if group > 1:
+        for first in range(0, len(positions), group):
+            loads = np.asarray(positions[first : first + group], dtype=float)
+            both = np.asarray(track.offset_receptances(freq, loads, offsets), dtype=complex)
+            for i in range(loads.size):
+                yield first + i, 0, both[:, i]
+        return
+    chunk = max(1, _BATCH_VALUES // freq.size)
+    for p, x_load in enumerate(positions):
+        response = (x_load + distances[:, None] + grid[None, :]).ravel()
+        for start in range(0, response.size, chunk):
+            yield p, start, receptances(track, freq, float(x_load), response[start : start + chunk])
 
 
 def _lagrange4(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -134,18 +175,18 @@ def moving_kernels(
     static = np.full((len(positions), n_dist), np.nan)
     worst_causality = 0.0
     near = lags[:n_near]
-    for p, x_load in enumerate(positions):
-        response = (x_load + distances[:, None] + grid[None, :]).ravel()
-        columns = []
-        for start in range(0, response.size, _CHUNK):
-            alpha = track.transfer_receptance(freq, x_load, response[start : start + _CHUNK])
-            h = impulse_response(np.asarray(alpha), n_fft)
-            worst_causality = max(worst_causality, causality_error(h))
-            h = fold_causal(h)
-            if speed == 0.0:
-                static[p, start : start + _CHUNK] = np.real(alpha[0])
-            columns.append(h[:n_taps])
+    columns: list[np.ndarray] = []
+    for p, start, alpha in position_receptances(track, freq, positions, distances, grid):
+        h = impulse_response(alpha, n_fft)
+        worst_causality = max(worst_causality, causality_error(h))
+        h = fold_causal(h)
+        if speed == 0.0:
+            static[p, start : start + alpha.shape[1]] = np.real(alpha[0])
+        columns.append(h[:n_taps])
+        if start + alpha.shape[1] < n_dist * grid.size:
+            continue  # more of this position's columns to come
         g = np.concatenate(columns, axis=1).reshape(n_taps, n_dist, grid.size)
+        columns = []
         if speed == 0.0:
             taps[p] = g[:, :, 0].T
         else:
@@ -260,12 +301,13 @@ def fitted_kernels(
     grid_fit = _FixedConstantFit(fit)
     taps = np.empty((positions.size, n_dist, n_taps))
     static = np.full((positions.size, n_dist), np.nan)
-    for p, x_load in enumerate(positions):
-        response = (x_load + distances[:, None] + grid[None, :]).ravel()
-        alpha = np.concatenate(
-            [receptances(track, fit.frequency, float(x_load), response[s : s + _CHUNK])
-             for s in range(0, response.size, _CHUNK)], axis=1,
-        )  # fmt: skip
+    pieces: list[np.ndarray] = []
+    for p, start, part in position_receptances(track, fit.frequency, positions, distances, grid):
+        pieces.append(part)
+        if start + part.shape[1] < n_dist * grid.size:
+            continue  # more of this position's columns to come
+        alpha = np.concatenate(pieces, axis=1)
+        pieces = []
         alpha[0] = static_target(alpha[0])
         alpha = alpha.reshape(-1, n_dist, grid.size)
         for d in range(n_dist):

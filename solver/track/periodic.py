@@ -243,6 +243,9 @@ class Lattice:
         )
         compiled = COMPILED_ABOVE if compiled is None else (0 if compiled else np.inf)
         if out.size > compiled:
+            # C order (for several loads the products of the moved axes are not): one
+            # compiled specialisation for every call; the same values
+            args = args[:3] + tuple(np.ascontiguousarray(a) for a in args[3:7]) + args[7:]
             _compiled_sums()(*args, np.argsort(x[0], kind="stable"), out)
         else:
             _vectorised_sums(*args, out)
