@@ -42,9 +42,9 @@ from solver.time_domain.rational import (
 )
 from solver.track.periodic import COMPILED_ABOVE
 
-#: receptance values (frequencies x columns) per call of the track's receptances and
-#: inverse FFT batch (bounds memory: 16 MB of complex values)
-_BATCH_VALUES = 2**20
+#: columns of the receptance evaluated per call and inverse FFT batch (bounds memory;
+#: more on a short frequency grid, :func:`position_receptances`)
+_CHUNK = 256
 #: lags of a fitted kernel interpolated per block (its residue rows stay in cache)
 _LAG_BLOCK = 256
 _FOUR = np.arange(4)  # the four Lagrange nodes' offsets from the base index
@@ -86,13 +86,16 @@ def position_receptances(
     ``positions`` [m] to the responses ``distances[d] + grid[g]`` [m] ahead of it (the
     columns, ``d`` major): yields ``(p, start, alpha)``, ``alpha`` (nf, m) complex the
     columns ``start .. start + m`` of position ``p``, the positions in order and each
-    one's columns in order, at most :data:`_BATCH_VALUES` values a call.
+    one's columns in order, calls of at least :data:`_CHUNK` columns (and fewer than
+    twice as many) or of as many as hold more values than
+    :data:`~solver.track.periodic.COMPILED_ABOVE`, above which a periodic track's
+    lattice sums take their compiled loop (numpy's below take about four times its CPU
+    per value).
 
-    Where one position's values are too few for a periodic track's compiled lattice
-    sums (:data:`~solver.track.periodic.COMPILED_ABOVE`; below, numpy's take about
-    three times the CPU per value), several positions share one call of the track's
-    ``offset_receptances`` (the lattice solved once for them): its responses are
-    ``zeta + offsets`` instead of ``(x_load + offsets) - x_load``, a round-off apart.
+    Where one position's values are fewer than that, several positions share one call
+    of the track's ``offset_receptances`` (the lattice solved once for them): its
+    responses are ``zeta + offsets`` instead of ``(x_load + offsets) - x_load``, a
+    round-off apart.
     """
     freq = np.asarray(frequency, dtype=float)
     offsets = (distances[:, None] + grid[None, :]).ravel()
@@ -107,11 +110,14 @@ def position_receptances(
             for i in range(loads.size):
                 yield first + i, 0, both[:, i]
         return
-    chunk = max(1, _BATCH_VALUES // freq.size)
+    least = max(_CHUNK, -(-(COMPILED_ABOVE + 1) // max(freq.size, 1)))
+    # calls of (nearly) equal size, none below `least` columns (as a short last one was)
+    n_calls = max(offsets.size // least, 1)
+    bounds = [offsets.size * i // n_calls for i in range(n_calls + 1)]
     for p, x_load in enumerate(positions):
         response = (x_load + distances[:, None] + grid[None, :]).ravel()
-        for start in range(0, response.size, chunk):
-            yield p, start, receptances(track, freq, float(x_load), response[start : start + chunk])
+        for start, stop in zip(bounds[:-1], bounds[1:], strict=True):
+            yield p, start, receptances(track, freq, float(x_load), response[start:stop])
 
 
 def _lagrange4(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
