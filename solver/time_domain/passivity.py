@@ -57,7 +57,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from solver.time_domain.vector_fit import _all_poles, _complex_residues, _split
+from solver.time_domain.vector_fit import _all_poles, _complex_residues, _pair_columns, _split
 
 #: target margin of the largest eigenvalue of ``P`` (1), over the point receptance's peak
 MARGIN = 1e-4
@@ -112,26 +112,42 @@ def dense_frequencies(n_taps: int, dt: float) -> tuple[np.ndarray, int]:
     return np.concatenate([low, np.fft.rfftfreq(n_fft, dt)]), n_fft
 
 
-def kernel_transform(taps: np.ndarray, frequency: np.ndarray, dt: float,
-                     n_fft: int | None = None) -> np.ndarray:  # fmt: skip
+def kernel_transform(
+    taps: np.ndarray,
+    frequency: np.ndarray,
+    dt: float,
+    n_fft: int | None = None,
+    direct: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """``H_ij`` [m/N] of ``taps`` (nw, nw, P, L) at ``frequency`` [Hz], (nf, nw, nw, P).
 
     With ``n_fft``, the frequencies from the first exact FFT bin ``1 / (n_fft dt)``
     on must be the bins of :func:`dense_frequencies` (computed by one real FFT); the
-    others, and all without ``n_fft``, by direct sums."""
+    others, and all without ``n_fft``, by direct sums. ``direct``: their
+    :func:`_direct_terms`, if the caller has them (the same for every kernel of this
+    length on this grid: :func:`enforce`'s rounds)."""
     frequency = np.asarray(frequency, dtype=float)
     out = np.empty((frequency.size,) + taps.shape[:3], dtype=complex)
-    direct = np.ones(frequency.size, dtype=bool)
     if n_fft is not None:
         n_bins = n_fft // 2 + 1
         spec = np.fft.rfft(taps, n=n_fft, axis=-1)  # exp(-i 2 pi k m / n): H(theta_k)
         out[-n_bins:] = np.moveaxis(spec, -1, 0)
-        direct[-n_bins:] = False
-    if np.any(direct):
-        m = np.arange(taps.shape[-1])
-        e = np.exp(-2j * np.pi * frequency[direct, None] * dt * m[None, :])  # (nd, L)
-        out[direct] = np.einsum("fm,ijpm->fijp", e, taps)
+    mask, e = _direct_terms(frequency, dt, taps.shape[-1], n_fft) if direct is None else direct
+    if e.size:
+        out[mask] = np.einsum("fm,ijpm->fijp", e, taps)
     return out
+
+
+def _direct_terms(frequency: np.ndarray, dt: float, n_taps: int,
+                  n_fft: int | None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The frequencies [Hz] of :func:`kernel_transform` that it sums directly (mask,
+    (nf,)) and their ``exp(-i 2 pi f dt m)``, ``m < n_taps`` (nd, n_taps)."""
+    frequency = np.asarray(frequency, dtype=float)
+    mask = np.ones(frequency.size, dtype=bool)
+    if n_fft is not None:
+        mask[-(n_fft // 2 + 1) :] = False
+    m = np.arange(n_taps)
+    return mask, np.exp(-2j * np.pi * frequency[mask, None] * dt * m[None, :])
 
 
 def hermitian_eigen(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -196,14 +212,12 @@ def truncated_basis(frequency: np.ndarray, poles: np.ndarray, dt: float,
     def geometric(e: np.ndarray) -> np.ndarray:  # (1 - (E / z)^(L-1)) / (z - E)
         return (1.0 - e[None, :] ** (n_taps - 1) * z_tail) / (z - e[None, :])
 
-    cols = [geometric(np.exp(real * dt).astype(complex))]
+    out = np.empty((z.shape[0], real.size + 2 * cplx.size), dtype=complex)
+    out[:, : real.size] = geometric(np.exp(real * dt).astype(complex))
     if cplx.size:
         a, b = geometric(np.exp(cplx * dt)), geometric(np.exp(np.conj(cplx) * dt))
-        pair = np.empty((z.shape[0], 2 * cplx.size), dtype=complex)
-        pair[:, 0::2] = a + b
-        pair[:, 1::2] = 1j * a - 1j * b
-        cols.append(pair)
-    return np.concatenate(cols, axis=1)
+        _pair_columns(a, b, out[:, real.size :])
+    return out
 
 
 def correction_taps(coef: np.ndarray, poles: np.ndarray, dt: float, n_taps: int) -> np.ndarray:
@@ -378,12 +392,13 @@ def _shared_transform(taps: np.ndarray, lead_index: np.ndarray, dense: np.ndarra
     flat = lead_index.ravel()
     first = np.array([np.flatnonzero(flat == lead)[0] for lead in range(int(flat.max()) + 1)])
     rows = taps.reshape(nw * nw, n_pos, n_taps)
+    direct = _direct_terms(dense, dt, n_taps, n_fft)  # built once for every round
     if not all(np.array_equal(rows[k], rows[first[flat[k]]]) for k in range(flat.size)):
-        return lambda t: kernel_transform(t, dense, dt, n_fft)
+        return lambda t: kernel_transform(t, dense, dt, n_fft, direct)
 
     def transform(t: np.ndarray) -> np.ndarray:
         own = t.reshape(nw * nw, n_pos, n_taps)[first][:, None]  # (n_lead, 1, P, L)
-        return kernel_transform(own, dense, dt, n_fft)[:, lead_index, 0, :]
+        return kernel_transform(own, dense, dt, n_fft, direct)[:, lead_index, 0, :]
 
     return transform
 

@@ -84,15 +84,23 @@ def _split(poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _basis(s: np.ndarray, real: np.ndarray, cplx: np.ndarray) -> np.ndarray:
     """Real-coefficient partial fractions (nf, n): ``1/(s-a)``; for each pair
     ``1/(s-a) + 1/(s-conj a)`` and ``i/(s-a) - i/(s-conj a)``."""
-    cols = [1.0 / (s[:, None] - real[None, :])]
+    out = np.empty((s.size, real.size + 2 * cplx.size), dtype=complex)
+    out[:, : real.size] = 1.0 / (s[:, None] - real[None, :])
     if cplx.size:
         a = 1.0 / (s[:, None] - cplx[None, :])
         b = 1.0 / (s[:, None] - np.conj(cplx)[None, :])
-        pair = np.empty((s.size, 2 * cplx.size), dtype=complex)
-        pair[:, 0::2] = a + b
-        pair[:, 1::2] = 1j * a - 1j * b
-        cols.append(pair)
-    return np.concatenate(cols, axis=1)
+        _pair_columns(a, b, out[:, real.size :])
+    return out
+
+
+def _pair_columns(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out[:, 0::2] = a + b``, ``out[:, 1::2] = i a - i b`` (complex (nf, 2 k), from
+    ``a``, ``b`` (nf, k)), the second by parts: NumPy's ``i (x + i y)`` is ``(-y, x)``
+    exactly, so ``i a - i b`` is ``(Im b - Im a, Re a - Re b)``, without its two complex
+    products and the columns' concatenation (the same values)."""
+    np.add(a, b, out=out[:, 0::2])
+    np.subtract(b.imag, a.imag, out=out.real[:, 1::2])
+    np.subtract(a.real, b.real, out=out.imag[:, 1::2])
 
 
 def _complex_residues(coef: np.ndarray, n_real: int) -> np.ndarray:
