@@ -9,6 +9,13 @@ position walks forward with ky (the ky nodes of a row ascend) from a binary sear
 the row's first node, so the interpolation costs O(1) per node (a walk from the
 table's start cost O(n_table) per row: ~1700 steps for each of ~1400 receiver rows at
 100 Hz, as many as the row's nodes).
+
+In :func:`common_sums` a row's ``k``, ``1 / k`` and ``1 / sqrt(k^2 + kappa^2)`` are
+computed first in a loop of their own (no table walk in it: compiled to SIMD square
+roots and divisions), and the sums of one offset (the centre line, ``ny = 1``) are kept
+in scalars, not in an array the loop reads back each node. The compiled code is built
+with ``error_model="numpy"``: no zero-division checks in the loops (no division there
+is by zero: ``k >= k_table[0] > 0``, ``k^2 + kappa^2 > 0``).
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def _slopes(k_tab, kn_tab):  # pragma: no cover - compiled
     """Real and imaginary parts of the table and of its slopes per segment."""
     n_tab = k_tab.size
@@ -30,26 +37,43 @@ def _slopes(k_tab, kn_tab):  # pragma: no cover - compiled
     return kn_tab.real.copy(), kn_tab.imag.copy(), sr, si
 
 
-@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
-def _remainder(q2, k_tab, kr, ki, sr, si, cr, ci, kap2, p):  # pragma: no cover - compiled
-    """Real and imaginary parts of ``N(k) - C / sqrt(k^2 + kappa^2)`` at ``k^2 = q2``, and
-    the table position (walked forward from ``p``)."""
-    k = np.sqrt(q2)
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def _interpolated(kk, inv, inv_ref, k_tab, kr, ki, sr, si, cr, ci, p):  # pragma: no cover
+    """Real and imaginary parts of ``N(k) - C / sqrt(k^2 + kappa^2)`` at ``kk = max(k,
+    k_table[0])`` given ``inv = 1 / kk`` and ``inv_ref = 1 / sqrt(k^2 + kappa^2)``, and the
+    table position (walked forward from ``p``)."""
     n_tab = k_tab.size
-    inv_ref = 1.0 / np.sqrt(q2 + kap2)
-    if k > k_tab[n_tab - 1]:
-        inv = 1.0 / k
+    if kk > k_tab[n_tab - 1]:
         nr = cr * inv
         ni = ci * inv
     else:
-        kk = max(k, k_tab[0])
         while p < n_tab - 2 and k_tab[p + 1] < kk:
             p += 1
-        inv = 1.0 / kk
         d = kk - k_tab[p]
         nr = (kr[p] + d * sr[p]) * inv
         ni = (ki[p] + d * si[p]) * inv
     return nr - cr * inv_ref, ni - ci * inv_ref, p
+
+
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
+def _remainder(q2, k_tab, kr, ki, sr, si, cr, ci, kap2, p):  # pragma: no cover - compiled
+    """Real and imaginary parts of ``N(k) - C / sqrt(k^2 + kappa^2)`` at ``k^2 = q2``, and
+    the table position (walked forward from ``p``)."""
+    kk = max(np.sqrt(q2), k_tab[0])
+    return _interpolated(kk, 1.0 / kk, 1.0 / np.sqrt(q2 + kap2), k_tab, kr, ki, sr, si, cr, ci, p)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+def _row_scales(x2, ky, k0, kap2, kk, inv, inv_ref):  # pragma: no cover - compiled
+    """``kk = max(sqrt(x2 + ky^2), k0)``, ``inv = 1 / kk`` and ``inv_ref = 1 /
+    sqrt(x2 + ky^2 + kap2)`` of one row, into the given arrays (a loop without the
+    table walk: SIMD)."""
+    for j in range(ky.size):
+        q2 = x2 + ky[j] * ky[j]
+        k = max(np.sqrt(q2), k0)
+        kk[j] = k
+        inv[j] = 1.0 / k
+        inv_ref[j] = 1.0 / np.sqrt(q2 + kap2)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -71,7 +95,7 @@ def _start(k_tab, q2):  # pragma: no cover - compiled
     return min(lo + 1, k_tab.size - 2)
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def common_sums(kx2, ky, weight, k_tab, kn_tab, c_static, kap2):  # pragma: no cover
     """``sum_j R(kx_i^2 + ky_j^2) weight[j, m]``, (nkx, ny) complex.
 
@@ -86,12 +110,27 @@ def common_sums(kx2, ky, weight, k_tab, kn_tab, c_static, kap2):  # pragma: no c
     out = np.zeros((nkx, ny), dtype=np.complex128)
     acc_r = np.zeros(ny)
     acc_i = np.zeros(ny)
+    kk = np.empty(nky)
+    inv = np.empty(nky)
+    inv_ref = np.empty(nky)
     for i in range(nkx):
+        _row_scales(kx2[i], ky, k_tab[0], kap2, kk, inv, inv_ref)
         p = _start(k_tab, kx2[i] + ky[0] * ky[0]) if nky else 0
+        if ny == 1:
+            s_r = 0.0
+            s_i = 0.0
+            for j in range(nky):
+                rr, ri, p = _interpolated(
+                    kk[j], inv[j], inv_ref[j], k_tab, kr, ki, sr, si, cr, ci, p
+                )
+                s_r += rr * weight[j, 0]
+                s_i += ri * weight[j, 0]
+            out[i, 0] = s_r + 1j * s_i
+            continue
         acc_r[:] = 0.0
         acc_i[:] = 0.0
         for j in range(nky):
-            rr, ri, p = _remainder(kx2[i] + ky[j] * ky[j], k_tab, kr, ki, sr, si, cr, ci, kap2, p)
+            rr, ri, p = _interpolated(kk[j], inv[j], inv_ref[j], k_tab, kr, ki, sr, si, cr, ci, p)
             for m in range(ny):
                 w = weight[j, m]
                 acc_r[m] += rr * w
@@ -101,7 +140,7 @@ def common_sums(kx2, ky, weight, k_tab, kn_tab, c_static, kap2):  # pragma: no c
     return out
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def row_sums(kx2, ky, weight, y, k_tab, kn_tab, c_static, kap2):  # pragma: no cover
     """As :func:`common_sums` with ky nodes and weights of their own per kx row:
     ``ky``, ``weight`` (nkx, nky) real (each row ascending), ``y`` (ny,) [m]."""
