@@ -67,14 +67,23 @@ def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def _modulus2(z: complex) -> float:  # pragma: no cover - compiled
+    """``|z|^2``: orders pivots as ``|z|`` does without the square root and scaling of
+    ``hypot`` (both moduli below ~1e-154, where the squares underflow, do not occur in
+    the layer and stiffness matrices here, whose columns hold O(1) to O(mu k) entries)."""
+    return z.real * z.real + z.imag * z.imag
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def _solve_one(a: np.ndarray, x: np.ndarray) -> None:  # pragma: no cover - compiled
-    """``a x = b`` in place for one (n, n) system and (n, m) right-hand sides ``x``."""
+    """``a x = b`` in place for one (n, n) system and (n, m) right-hand sides ``x``
+    (partial pivoting on the squared modulus, :func:`_modulus2`)."""
     n, m = x.shape
     for c in range(n):
         piv = c
-        best = abs(a[c, c])
+        best = _modulus2(a[c, c])
         for r in range(c + 1, n):
-            v = abs(a[r, c])
+            v = _modulus2(a[r, c])
             if v > best:
                 best = v
                 piv = r
