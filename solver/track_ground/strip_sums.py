@@ -25,23 +25,25 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
-def _slopes(k_tab, kn_tab):  # pragma: no cover - compiled
-    """Real and imaginary parts of the table and of its slopes per segment."""
+def _segments(k_tab, kn_tab):  # pragma: no cover - compiled
+    """Per table segment p, one row (a node reads one cache line): real and imaginary
+    parts of ``k N`` at its start and of its slope, (n_table - 1, 4)."""
     n_tab = k_tab.size
-    sr = np.empty(n_tab - 1)
-    si = np.empty(n_tab - 1)
+    seg = np.empty((n_tab - 1, 4))
     for p in range(n_tab - 1):
         s = (kn_tab[p + 1] - kn_tab[p]) / (k_tab[p + 1] - k_tab[p])
-        sr[p] = s.real
-        si[p] = s.imag
-    return kn_tab.real.copy(), kn_tab.imag.copy(), sr, si
+        seg[p, 0] = kn_tab[p].real
+        seg[p, 1] = kn_tab[p].imag
+        seg[p, 2] = s.real
+        seg[p, 3] = s.imag
+    return seg
 
 
 @numba.njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
-def _interpolated(kk, inv, inv_ref, k_tab, kr, ki, sr, si, cr, ci, p):  # pragma: no cover
+def _interpolated(kk, inv, inv_ref, k_tab, seg, cr, ci, p):  # pragma: no cover - compiled
     """Real and imaginary parts of ``N(k) - C / sqrt(k^2 + kappa^2)`` at ``kk = max(k,
     k_table[0])`` given ``inv = 1 / kk`` and ``inv_ref = 1 / sqrt(k^2 + kappa^2)``, and the
-    table position (walked forward from ``p``)."""
+    table position (walked forward from ``p``); ``seg`` of :func:`_segments`."""
     n_tab = k_tab.size
     if kk > k_tab[n_tab - 1]:
         nr = cr * inv
@@ -50,17 +52,17 @@ def _interpolated(kk, inv, inv_ref, k_tab, kr, ki, sr, si, cr, ci, p):  # pragma
         while p < n_tab - 2 and k_tab[p + 1] < kk:
             p += 1
         d = kk - k_tab[p]
-        nr = (kr[p] + d * sr[p]) * inv
-        ni = (ki[p] + d * si[p]) * inv
+        nr = (seg[p, 0] + d * seg[p, 2]) * inv
+        ni = (seg[p, 1] + d * seg[p, 3]) * inv
     return nr - cr * inv_ref, ni - ci * inv_ref, p
 
 
 @numba.njit(cache=True, nogil=True, inline="always", fastmath=True, error_model="numpy")
-def _remainder(q2, k_tab, kr, ki, sr, si, cr, ci, kap2, p):  # pragma: no cover - compiled
+def _remainder(q2, k_tab, seg, cr, ci, kap2, p):  # pragma: no cover - compiled
     """Real and imaginary parts of ``N(k) - C / sqrt(k^2 + kappa^2)`` at ``k^2 = q2``, and
     the table position (walked forward from ``p``)."""
     kk = max(np.sqrt(q2), k_tab[0])
-    return _interpolated(kk, 1.0 / kk, 1.0 / np.sqrt(q2 + kap2), k_tab, kr, ki, sr, si, cr, ci, p)
+    return _interpolated(kk, 1.0 / kk, 1.0 / np.sqrt(q2 + kap2), k_tab, seg, cr, ci, p)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
@@ -105,7 +107,7 @@ def common_sums(kx2, ky, weight, k_tab, kn_tab, c_static, kap2):  # pragma: no c
     (0: no reference kernel, and N = 0 beyond the table), ``kap2`` kappa^2 [rad^2/m^2].
     """
     nkx, nky, ny = kx2.size, ky.size, weight.shape[1]
-    kr, ki, sr, si = _slopes(k_tab, kn_tab)
+    seg = _segments(k_tab, kn_tab)
     cr, ci = c_static.real, c_static.imag
     out = np.zeros((nkx, ny), dtype=np.complex128)
     acc_r = np.zeros(ny)
@@ -120,9 +122,7 @@ def common_sums(kx2, ky, weight, k_tab, kn_tab, c_static, kap2):  # pragma: no c
             s_r = 0.0
             s_i = 0.0
             for j in range(nky):
-                rr, ri, p = _interpolated(
-                    kk[j], inv[j], inv_ref[j], k_tab, kr, ki, sr, si, cr, ci, p
-                )
+                rr, ri, p = _interpolated(kk[j], inv[j], inv_ref[j], k_tab, seg, cr, ci, p)
                 s_r += rr * weight[j, 0]
                 s_i += ri * weight[j, 0]
             out[i, 0] = s_r + 1j * s_i
@@ -130,7 +130,7 @@ def common_sums(kx2, ky, weight, k_tab, kn_tab, c_static, kap2):  # pragma: no c
         acc_r[:] = 0.0
         acc_i[:] = 0.0
         for j in range(nky):
-            rr, ri, p = _interpolated(kk[j], inv[j], inv_ref[j], k_tab, kr, ki, sr, si, cr, ci, p)
+            rr, ri, p = _interpolated(kk[j], inv[j], inv_ref[j], k_tab, seg, cr, ci, p)
             for m in range(ny):
                 w = weight[j, m]
                 acc_r[m] += rr * w
@@ -145,14 +145,14 @@ def row_sums(kx2, ky, weight, y, k_tab, kn_tab, c_static, kap2):  # pragma: no c
     """As :func:`common_sums` with ky nodes and weights of their own per kx row:
     ``ky``, ``weight`` (nkx, nky) real (each row ascending), ``y`` (ny,) [m]."""
     nkx, nky, ny = kx2.size, ky.shape[1], y.size
-    kr, ki, sr, si = _slopes(k_tab, kn_tab)
+    seg = _segments(k_tab, kn_tab)
     cr, ci = c_static.real, c_static.imag
     out = np.zeros((nkx, ny), dtype=np.complex128)
     for i in range(nkx):
         p = _start(k_tab, kx2[i] + ky[i, 0] * ky[i, 0]) if nky else 0
         for j in range(nky):
             q = ky[i, j]
-            rr, ri, p = _remainder(kx2[i] + q * q, k_tab, kr, ki, sr, si, cr, ci, kap2, p)
+            rr, ri, p = _remainder(kx2[i] + q * q, k_tab, seg, cr, ci, kap2, p)
             w = weight[i, j]
             rr *= w
             ri *= w
