@@ -224,7 +224,8 @@ class Lattice:
         to_lam = 1.0 / (lam - rho_r)
         to_one = 1.0 / (1.0 - rho_r * lam)
         a1, b1, a2, b2 = rp * to_lam, rp * to_one, rm * to_lam, rm * to_one
-        x = np.ascontiguousarray(np.broadcast_to(x, (zeta.size, np.shape(x)[-1])), float)
+        # a writable C-contiguous copy whatever ``x`` was (one numba specialisation)
+        x = np.array(np.broadcast_to(x, (zeta.size, np.shape(x)[-1])), float, order="C")
         if out is None:
             out = np.empty((self.rho.shape[0], zeta.size, x.shape[1]), complex)
         args = (
@@ -243,10 +244,11 @@ class Lattice:
         )
         compiled = COMPILED_ABOVE if compiled is None else (0 if compiled else np.inf)
         if out.size > compiled:
-            # C order (for several loads the products of the moved axes are not): one
-            # compiled specialisation for every call; the same values
-            args = args[:3] + tuple(np.ascontiguousarray(a) for a in args[3:7]) + args[7:]
-            _compiled_sums()(*args, np.argsort(x[0], kind="stable"), out)
+            # C-contiguous arrays, as the products above are for one load but not for
+            # several (moveaxis): one compiled specialisation, not a C and an A one
+            # (~1.5 s of CPU each to compile); the same values
+            dense = [np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in args]
+            _compiled_sums()(*dense, np.argsort(x[0], kind="stable"), out)
         else:
             _vectorised_sums(*args, out)
         return out
