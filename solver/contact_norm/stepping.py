@@ -322,7 +322,9 @@ def step_gap(state, i, n, h):
         h[e] = profile[e] - (lines[line[e], k] * (1.0 - t) + lines[line[e], k + 1] * t)
 
 
-@numba.njit(cache=True, nogil=True)
+# inlined into its one compiled caller (the time-domain loop): no level of its own, whose
+# compile would optimise and emit the machine code of the whole law once more
+@numba.njit(cache=True, nogil=True, inline="always")
 def norm_contact(state, i, n, target, c):
     """The contact law hook: total force [N] of wheel ``i`` at step ``n``, and a failure flag.
 
