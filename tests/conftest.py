@@ -220,9 +220,10 @@ def sqlite_url(tmp_path: Path) -> str:
 
 def pytest_configure(config) -> None:
     """In the xdist controller: compile the solver's numba kernels into the cache in the
-    background (tests/numba_warm.py: the time-domain loop and FFT blocks, the NORM
-    contact's steps, the tunnel's ring modes and half-space correction; not the strip
-    sums of the slab on ground, the layered ground's stacks, the NORM table's nodes)
+    background (tests/numba_warm.py: the time-domain loop and FFT blocks, the periodic
+    track's lattice sums, the NORM contact's steps, the layered ground's stacks, the
+    tunnel's ring modes and half-space correction; not the strip sums of the slab on
+    ground, the NORM table's nodes)
     while the workers start and collect, instead of every worker and service
     process compiling them at its first run on a fresh checkout. Nothing waits for it: a
     process that needs a kernel before it is cached compiles it itself, as without it."""

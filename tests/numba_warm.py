@@ -7,7 +7,9 @@ On a fresh checkout every process that first calls a ``cache=True`` kernel compi
 the cache written), and the suite's two test processes and its services' workers each
 paid it. Here tiny runs of every shared scenario, of the NORM contact and of a tunnel
 compile the kernels they use (the same argument types, so the cached specialisations
-are the ones the tests load); with the cache already written this costs the imports and
+are the ones the tests load), with the periodic track's lattice sums forced onto their
+compiled loop and a layered ground's kernel beside (which the full runs and the tests
+reach, the tiny runs not); with the cache already written this costs the imports and
 the tiny runs only."""
 
 from __future__ import annotations
@@ -32,8 +34,14 @@ def _tiny(doc: dict, contact: str | None = None) -> dict:
 
 
 def documents() -> list[dict]:
-    """Tiny runs that reach every compiled kernel of the solver, first those of the
-    suite's first (costliest) tests, the shared scenarios through the service."""
+    """Tiny runs that reach every compiled kernel of the solver, in the order the suite's
+    first tests (the costliest, handed out first: tests/conftest.py) need them: a Hertz
+    run (the time-domain loop, ~14 s of CPU cold; the lattice sums with
+    :func:`_lattice_sums_compiled`), then Kalker's NORM contact (contact_norm: grid,
+    table, coupled steps, and the loop's NORM specialisation, ~16 s; tests/
+    test_time_domain_norm is among the first), the other shared scenarios (no kernel
+    of their own), a tunnel last (pip ring modes, the half-space correction, ~10 s:
+    the tunnel tests come late)."""
     import json
     from pathlib import Path
 
@@ -42,13 +50,44 @@ def documents() -> list[dict]:
     # the tram scenarios (slab on ground) are left out: their tiny runs cost 15.5 and
     # 7.4 s of CPU with the cache written and compile no kernel the others do not
     names = [p.stem for p in scenario_paths() if not p.stem.startswith("tram_")]
+    first = "ballasted_flat_300kmh"
+    names.sort(key=lambda name: name != first)
     docs = [_tiny(load_raw(name)) for name in names]
-    # Kalker's NORM contact (contact_norm: grid, table, coupled steps)
-    docs.append(_tiny(load_raw("ballasted_two_layer_continuous"), contact="norm"))
+    docs.insert(1, _tiny(load_raw("ballasted_two_layer_continuous"), contact="norm"))
     # a tunnel (pip ring modes, the half-space correction)
     tunnel = Path(__file__).parent / "data" / "tunnel" / "tunnel_halfspace_tiny.json"
     docs.append(json.loads(tunnel.read_text()))
     return docs
+
+
+def _lattice_sums_compiled() -> None:
+    """The periodic track's lattice sums by their compiled loop at any size (in this
+    process only): a tiny run sums too few values for it (``COMPILED_ABOVE``), the
+    full scenario runs of the suite's first tests and of its services' workers do not
+    (~1.5 s of CPU to compile, in every process that first needs it)."""
+    from solver.track import periodic
+
+    periodic.COMPILED_ABOVE = 0
+
+
+def _layered_ground() -> None:
+    """The layered ground's compiled layer matrices (``solver.ground.layered_fast``,
+    ~3.4 s of CPU cold) and stacked small solves (``solver.ground.small_solve``, ~1.4 s:
+    the static kernels), which no tiny run reaches and the layered-ground tests of
+    several modules do: the surface and a depth kernel of the metro scenario's
+    two-layer ground at one frequency, and at 0 Hz."""
+    import numpy as np
+
+    from app.schema import validate
+    from solver.ground.kernel import GroundKernel
+    from tests.conftest import load_raw
+
+    ground = validate(load_raw("metro_slab_resilient_wheel")).to_solver().ground
+    kernel = GroundKernel(ground)
+    k = np.linspace(0.05, 2.0, 8)
+    for frequency in (20.0, 0.0):
+        kernel.flexibility(frequency, k)
+        kernel.flexibility(frequency, k, depth=1.0)
 
 
 def stamp() -> str:
@@ -83,7 +122,12 @@ def main() -> None:
     from app.schema import validate
     from solver.chain import run
 
-    for doc in documents():
+    _lattice_sums_compiled()
+    docs = documents()
+    for doc in docs[:2]:  # Hertz, NORM
+        run(validate(doc).to_solver())
+    _layered_ground()
+    for doc in docs[2:]:
         run(validate(doc).to_solver())
     if done is not None:
         done.parent.mkdir(parents=True, exist_ok=True)
