@@ -233,8 +233,7 @@ def _contact_force(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0, guess):
     return fi - p0, fail, 0.0
 
 
-# inlined (numba IR): no compiled level of its own between run_steps and the law
-@overload(_contact_force, jit_options={"nogil": True}, inline="always")
+@overload(_contact_force, jit_options={"nogil": True})
 def _contact_force_compiled(norm, i, n, a, c, p0, contact, c_h, k_lin, delta0, guess):
     if isinstance(norm, types.NoneType):
 
