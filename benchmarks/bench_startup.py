@@ -17,6 +17,9 @@ import time
 
 
 def main() -> None:
+    if len(sys.argv) != 3 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__.strip())
+        sys.exit(0 if sys.argv[1:] in (["-h"], ["--help"]) else 2)
     root, scenario = sys.argv[1], sys.argv[2]
     sys.path.insert(0, root)
     sys.argv = ["railvib", "run", scenario, "-o", "/dev/null"]
