@@ -40,7 +40,7 @@ from solver.time_domain.rational import (
     fit_discrete,
     zero_imag_rows,
 )
-from solver.track.periodic import COMPILED_ABOVE
+from solver.track import periodic
 
 #: columns of the receptance evaluated per call and inverse FFT batch (bounds memory;
 #: more on a short frequency grid, :func:`position_receptances`)
@@ -98,11 +98,12 @@ def position_receptances(
     round-off apart.
     """
     freq = np.asarray(frequency, dtype=float)
+    compiled_above = periodic.COMPILED_ABOVE  # read here: the periodic module's setting
     offsets = (distances[:, None] + grid[None, :]).ravel()
     per_position = max(freq.size * offsets.size, 1)
     group = 1
-    if hasattr(track, "offset_receptances") and per_position <= COMPILED_ABOVE:
-        group = min(-(-(COMPILED_ABOVE + 1) // per_position), len(positions))
+    if hasattr(track, "offset_receptances") and per_position <= compiled_above:
+        group = min(-(-(compiled_above + 1) // per_position), len(positions))
     if group > 1:
         for first in range(0, len(positions), group):
             loads = np.asarray(positions[first : first + group], dtype=float)
@@ -110,7 +111,7 @@ def position_receptances(
             for i in range(loads.size):
                 yield first + i, 0, both[:, i]
         return
-    least = max(_CHUNK, -(-(COMPILED_ABOVE + 1) // max(freq.size, 1)))
+    least = max(_CHUNK, -(-(compiled_above + 1) // max(freq.size, 1)))
     # calls of (nearly) equal size, none below `least` columns (as a short last one was)
     n_calls = max(offsets.size // least, 1)
     bounds = [offsets.size * i // n_calls for i in range(n_calls + 1)]
