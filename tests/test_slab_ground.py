@@ -372,6 +372,22 @@ def _tram_slab_part(design_frequency: float = 100.0) -> SlabOnGround:
     return SlabOnGround(slab, stiff, None, design_frequency)
 
 
+def test_tall_products_give_each_chunks_mobilities_bitwise():
+    """The internal grid's mobilities come from real products over PRODUCT_FREQUENCIES
+    frequencies at once (mobility.weighted_products, unpacked per chunk): a row of a
+    BLAS product does not depend on the other rows, so each chunk's Gamma is bitwise
+    mobility_matrices' of that chunk alone (array_equal, no tolerance)."""
+    from solver.slab_ground.mobility import mobility_matrices, unpack_products, weighted_products
+
+    model = _tram_slab_part(60.0)
+    weights = model.quadrature.weights(model.kernel, np.linspace(0.0, 60.0, 13))
+    products = weighted_products(weights, model.overlaps)
+    for rows in (slice(0, 5), slice(5, 13)):
+        alone = mobility_matrices(weights[rows], model.overlaps)
+        for both, gamma in zip(products, alone, strict=True):
+            assert np.array_equal(unpack_products(both, rows).view(float), gamma.view(float))
+
+
 def test_panel_summed_mobilities_are_the_kept_overlaps_sum():
     """A short grid on a large level sums Gamma panel by panel without keeping the
     overlaps (mobility.mobility_by_panel: memory O(nf nc^2)); it is the same sum as

@@ -51,6 +51,8 @@ from solver.slab_ground.mobility import (
     nested_maps,
     overlap_matrices,
     receiver_transforms,
+    unpack_products,
+    weighted_products,
 )
 from solver.slab_ground.plate_modes import PlateModes, mode_shape_1d, truncate
 from solver.slab_ground.residual import ModalResidual
@@ -62,6 +64,9 @@ UNIT_CACHE_FREQUENCIES = 16
 #: mobilities are summed panel by panel instead (``mobility.mobility_by_panel``)
 OVERLAP_BYTES_KEPT = 1e9
 PANEL_SUM_FREQUENCIES = 64
+#: frequencies whose mobilities' real products (``mobility.weighted_products``) are formed
+#: at once on the kept overlaps (whole chunks of ``Discretisation.frequency_chunk``)
+PRODUCT_FREQUENCIES = 64
 
 
 @dataclass(frozen=True)
@@ -388,21 +393,32 @@ class SlabGround:
         norm = self.modes.norm
         kk4 = self.modes.wavenumber**4
         step = self.discretisation.frequency_chunk
-        if self._panel_sum(frequency.size):
+        panel = self._panel_sum(frequency.size)
+        if panel:
             step = max(step, frequency.size)
+        # on the kept overlaps, the real products of PRODUCT_FREQUENCIES at a time (whole
+        # chunks), each chunk's and class's Gamma unpacked from them when it is solved
+        span = step * max(1, PRODUCT_FREQUENCIES // step)
+        held, products, gammas = slice(0, 0), [], []
         for start in range(0, frequency.size, step):
             f = frequency[start : start + step]
             omega2 = (2.0 * np.pi * f) ** 2
             plate = column(self.plate_stiffness(f))
-            gammas = self.mobilities(f)
+            if panel:
+                gammas = self.mobilities(f)
+            elif start >= held.stop:
+                held = slice(start, min(frequency.size, start + span))
+                products = weighted_products(self._weights(frequency[held]), self.overlaps)
+            rows = slice(start - held.start, start - held.start + f.size)
             q = np.zeros((f.size, self.modes.count, rhs.shape[1]), dtype=complex)
             s = np.zeros_like(q)
-            for idx, gamma, solved in zip(self.modes.classes, gammas, self._solved, strict=True):
-                if idx.size == 0 or gamma is None or not solved:
+            for c, (idx, solved) in enumerate(zip(self.modes.classes, self._solved, strict=True)):
+                if idx.size == 0 or not solved or (panel and gammas[c] is None):
                     continue
                 cols = np.flatnonzero(np.any(rhs[idx] != 0, axis=0))
                 if cols.size == 0:
                     continue
+                gamma = gammas[c] if panel else unpack_products(products[c], rows)
                 p = plate * kk4[idx][None, :] - self.mass_per_area * omega2[:, None]
                 mat = p[:, :, None] * gamma
                 mat.reshape(f.size, -1)[:, :: idx.size + 1] += norm[idx][None, :]  # diagonal
