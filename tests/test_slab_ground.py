@@ -379,8 +379,9 @@ def test_tall_products_give_each_chunks_mobilities_bitwise():
     mobility_matrices' of that chunk alone (array_equal, no tolerance)."""
     from solver.slab_ground.mobility import mobility_matrices, unpack_products, weighted_products
 
-    model = _tram_slab_part(60.0)
-    weights = model.quadrature.weights(model.kernel, np.linspace(0.0, 60.0, 13))
+    slab = SlabPlate(4.0, 2.0, 0.3, 25e9, 0.3, 2500.0, 0.03, 0.5)
+    model = SlabOnGround(slab, Ground(Medium(160.0, 600.0, 1200.0, 0.05, 0.05)), None, 40.0)
+    weights = model.quadrature.weights(model.kernel, np.linspace(0.0, 40.0, 13))
     products = weighted_products(weights, model.overlaps)
     for rows in (slice(0, 5), slice(5, 13)):
         alone = mobility_matrices(weights[rows], model.overlaps)
