@@ -197,3 +197,27 @@ def test_a_refit_given_the_point_receptances_is_the_same_fit():
     assert np.array_equal(given.point.poles, own.point.poles)
     assert np.array_equal(given.discrete.residues, own.discrete.residues)
     assert given.error == own.error and given.local_max_error == own.local_max_error
+
+
+@pytest.mark.parametrize("rows", [301, 1966])
+def test_shared_left_reflectors_give_dgeqrf_triangles_bit_for_bit(rows):
+    """relocate_poles' R22 from the left block's reflectors computed once
+    (householder.SharedLeft) is dgeqrf's triangle of ``[left | right]`` bit for bit, for
+    every column count modulo 4 of both blocks (up to the 128 columns dgeqrf factors
+    unblocked): the same operations, each BLAS call with dgeqr2's column count modulo 4
+    (without the dummy columns that keep it, 1 ulp off). Bitwise, not to a tolerance:
+    the 60-100-pole fits amplify a 1e-15 change of their inputs to several per cent of
+    their error (issue 15)."""
+    from scipy.linalg.lapack import dgeqrf
+
+    from solver.time_domain import householder
+
+    assert householder.agrees()
+    rng = np.random.default_rng(rows)
+    for k, n in [(5, 5), (6, 7), (12, 13), (13, 15), (30, 31), (40, 41), (63, 64), (60, 62)]:
+        left = np.asfortranarray(rng.standard_normal((rows, k)))
+        shared = householder.SharedLeft(left, n)
+        for _ in range(2):
+            right = rng.standard_normal((rows, n)) * rng.uniform(0.1, 10.0, n)
+            qr = dgeqrf(np.asfortranarray(np.hstack([left, right])))[0]
+            assert np.array_equal(shared.triangle(right), np.triu(qr[k : k + n, k:]))

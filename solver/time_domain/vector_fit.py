@@ -37,10 +37,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solver.time_domain import least_squares
+from solver.time_domain import householder, least_squares
 
 #: relative imaginary part below which a pole is taken as real
 _REAL_TOLERANCE = 1e-9
+#: fewest poles and responses of one weight for which :func:`relocate_poles` factors the
+#: left block once (:class:`~.householder.SharedLeft`; fewer: dgeqrf of each response's)
+SHARED_POLES, SHARED_RESPONSES = 40, 3
 
 
 @dataclass(frozen=True)
@@ -162,13 +165,23 @@ def relocate_poles(
     # other poles, and the errors of the fits the time domain reports move either way
     # (0.84x-1.85x in the time-domain tests; a 60-pole fit of a rational receptance
     # refused, its discrete model 2e3 off): benchmarks/bench_vector_fit.py
+    # Where dgeqrf factors [w phi | right] unblocked (dgeqr2), at least SHARED_POLES
+    # poles, the left block's reflectors are computed once for SHARED_RESPONSES or more
+    # responses of one weight and applied to each one's right block: the same operations
+    # in the same order (householder.SharedLeft: R22 bit for bit), the left block's own
+    # updates once instead of per response (60 poles: 5.1 ms per response, 4.2 ms and
+    # 1.6 ms once, 1966 rows)
     n_col = offs + n + 1
+    shared = (n >= SHARED_POLES and n_col <= householder.UNBLOCKED_COLUMNS
+              and householder.agrees())  # fmt: skip
     left = np.empty((2 * nf, offs))
     right = np.empty((2 * nf, n + 1))
     left_f = np.empty((2 * nf, offs), order="F")
     a_f = np.empty((2 * nf, n_col), order="F")
+    right_f = a_f[:, offs:]
     lwork = None
     w_left = None
+    reflectors = None
     for m in range(n_resp):
         w = weight[:, m][:, None]
         if w_left is None or not np.array_equal(w, w_left):
@@ -179,19 +192,28 @@ def relocate_poles(
             left_norms = np.linalg.norm(left, axis=0)
             left_norms[left_norms == 0.0] = 1.0
             np.divide(left, left_norms, out=left_f)
+            group = 1  # the responses from m on with this weight
+            while m + group < n_resp and np.array_equal(weight[:, m + group], weight[:, m]):
+                group += 1
+            reflectors = None
+            if shared and group >= SHARED_RESPONSES:
+                reflectors = householder.SharedLeft(left_f, n + 1)
         h = response[:, m][:, None]
         wh = -w * h
         _put(right, 0, wh * phi)
         _put(right, n, wh)
         norms = np.linalg.norm(right, axis=0)
         norms[norms == 0.0] = 1.0
+        np.divide(right, norms, out=right_f)
+        scale += float(np.sum((weight[:, m] * np.abs(response[:, m])) ** 2))
+        if reflectors is not None:
+            rows.append(reflectors.triangle(right_f) * norms)
+            continue
         a_f[:, :offs] = left_f
-        np.divide(right, norms, out=a_f[:, offs:])
         if lwork is None:
             lwork = int(_geqrf(a_f, lwork=-1)[2][0])
         qr = _geqrf(a_f, lwork=lwork, overwrite_a=1)[0]
         rows.append(np.triu(qr[offs:n_col, offs:]) * norms)
-        scale += float(np.sum((weight[:, m] * np.abs(response[:, m])) ** 2))
     scale = np.sqrt(scale) / nf
     constraint = scale * np.concatenate([np.sum(phi.real, axis=0), [float(nf)]])
     big = np.concatenate(rows + [constraint[None, :]], axis=0)
