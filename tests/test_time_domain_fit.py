@@ -221,3 +221,35 @@ def test_shared_left_reflectors_give_dgeqrf_triangles_bit_for_bit(rows):
             right = rng.standard_normal((rows, n)) * rng.uniform(0.1, 10.0, n)
             qr = dgeqrf(np.asfortranarray(np.hstack([left, right])))[0]
             assert np.array_equal(shared.triangle(right), np.triu(qr[k : k + n, k:]))
+
+
+def test_remembered_fits_are_the_fits_and_skip_the_relocations(monkeypatch):
+    """Inside vector_fit.remembered a second vector_fit_poles with the same arguments
+    returns the first one's poles (equal arrays, no relocation run); arguments one ulp
+    apart, or another pole count, are fitted anew; the store keeps at most
+    REMEMBERED_FITS fits."""
+    import solver.time_domain.vector_fit as vf
+
+    true = PoleResidueModel(POLES, RESIDUES, np.array([1e-3]))
+    f = np.linspace(1.0, 2000.0, 400)
+    h = true(f)
+    runs = []
+    real = vf.relocate_poles
+    monkeypatch.setattr(vf, "relocate_poles", lambda *a, **k: runs.append(1) or real(*a, **k))
+    store: dict = {}
+    with vf.remembered(store):
+        first = vf.vector_fit_poles(f, h, 6, iterations=5)
+        assert len(runs) == 5
+        again = vf.vector_fit_poles(f, h, 6, iterations=5)
+        assert len(runs) == 5 and np.array_equal(again, first)
+        again[0] = 0.0  # the caller's copy
+        assert np.array_equal(vf.vector_fit_poles(f, h, 6, iterations=5), first)
+        vf.vector_fit_poles(f, h * (1 + 2**-52), 6, iterations=5)
+        vf.vector_fit_poles(f, h, 8, iterations=5)
+        assert len(runs) == 15 and len(store) == 3
+    assert np.array_equal(first, vf.vector_fit_poles(f, h, 6, iterations=5))  # outside: fitted
+    assert len(runs) == 20
+    monkeypatch.setattr(vf, "REMEMBERED_FITS", 2)
+    with vf.remembered(store):
+        vf.vector_fit_poles(f, h, 4, iterations=1)
+    assert len(store) == 2

@@ -28,9 +28,11 @@ import pytest
 
 from solver.time_domain.loop import run_fast
 from solver.time_domain.simulate import excitation, prepare
+from solver.time_domain.vector_fit import remembered
 from tests.test_time_domain_causal_track import _Masses
 from tests.test_time_domain_doubles import sinusoid
 from tests.test_time_domain_multiwheel import (
+    FITS,
     FS,
     LINES,
     WINDOW,
@@ -72,7 +74,8 @@ def _moving_error(name, speed=None, one=False):
     sc = _scenario(name, "causal", speed=speed)
     track = build_track(sc)
     vehicle = _Masses([0.0]) if one else _vehicle(sc)
-    prep = prepare(sc, track, vehicle)
+    with remembered(FITS):
+        prep = prepare(sc, track, vehicle)
     got = _lines_run(sc, prep)
     want = _frequency_domain(sc, track, vehicle, prep.x[:, 0], AMPLITUDE)
     return np.abs(got / want - 1.0)
@@ -87,7 +90,8 @@ def _stationary_error(name, model, offsets):
 
     sc = _scenario(name, model, speed=SLOW)
     track, vehicle = build_track(sc), _Masses(offsets)
-    prep = prepare(sc, track, vehicle)
+    with remembered(FITS):
+        prep = prepare(sc, track, vehicle)
     got = _lines_run(sc, prep)
     x_mid = prep.x[:, prep.x.shape[1] - int(0.5 * WINDOW * FS)]
     a_t = track_receptance_matrix(track, LINES, x_mid)

@@ -24,6 +24,7 @@ import pytest
 from solver.contact import linear_contact_stiffness, scenario_hertz_constant
 from solver.time_domain.loop import run_fast
 from solver.time_domain.simulate import excitation, prepare
+from solver.time_domain.vector_fit import remembered
 from tests.conftest import SCENARIOS
 from tests.test_time_domain_causal_track import _Masses
 from tests.test_time_domain_doubles import sinusoid
@@ -33,6 +34,11 @@ LINES = np.array([20.0, 63.0, 200.0, 630.0, 2000.0])
 #: the steady window [s] the amplitudes are read over (five periods of 20 Hz)
 WINDOW = 0.25
 FS = 20e3
+#: the vector fits of the tests' tracks, kept for the other tests of this process that fit
+#: the same receptances (vector_fit.remembered: the same poles bit for bit; the metro
+#: slab track's 60-pole fits at 2 m/s here and at 70 km/h in test_time_domain_moving_wheels,
+#: the two-layer track's and the ballasted sleepers' for other wheels or speeds)
+FITS: dict = {}
 
 
 def _scenario(name, model, duration="0.6 s", speed=None):
@@ -118,7 +124,8 @@ def causal_four():
     name, model = "metro_slab_steel_wheel", "causal"
     sc = _scenario(name, model, speed="2 m/s")
     track, vehicle = build_track(sc), _vehicle(sc)
-    return name, sc, track, vehicle, prepare(sc, track, vehicle)
+    with remembered(FITS):
+        return name, sc, track, vehicle, prepare(sc, track, vehicle)
 
 
 def test_four_wheels_on_causal_damping_match_frequency_domain(causal_four):
@@ -217,7 +224,7 @@ def test_a_matrix_the_enforcement_cannot_make_passive_is_refused(monkeypatch):
 
     sc = _scenario("metro_slab_steel_wheel", "causal", duration="0.05 s", speed="2 m/s")
     monkeypatch.setattr(pv, "ITERATIONS", 0)
-    with pytest.raises(ModelInputError, match="not passive") as err:
+    with pytest.raises(ModelInputError, match="not passive") as err, remembered(FITS):
         prepare(sc, build_track(sc), _vehicle(sc))
     assert "frequency-domain results stand" in str(err.value)
     assert isinstance(err.value, STEP_FAILURES)

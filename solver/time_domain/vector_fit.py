@@ -33,6 +33,10 @@ poles are given: :func:`fit_receptance` raises their number until the error boun
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+from collections.abc import Iterator
+from contextvars import ContextVar
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,6 +48,11 @@ _REAL_TOLERANCE = 1e-9
 #: fewest poles and responses of one weight for which :func:`relocate_poles` factors the
 #: left block once (:class:`~.householder.SharedLeft`; fewer: dgeqrf of each response's)
 SHARED_POLES, SHARED_RESPONSES = 40, 3
+#: most pole sets a :func:`remembered` store keeps (the oldest dropped first)
+REMEMBERED_FITS = 64
+
+#: the store of :func:`remembered` in force (``None``: every fit computed)
+_STORE: ContextVar[dict[bytes, np.ndarray] | None] = ContextVar("vector_fit_store", default=None)
 
 
 @dataclass(frozen=True)
@@ -363,10 +372,47 @@ def vector_fit_poles(
     weight = _weights(weight, frequency.size, response.shape)
     f_lo, f_hi = f_start or (max(frequency.min(), 1e-3 * frequency.max()), frequency.max())
     n_real = int(round(real_fraction * n_poles))
+    store = _STORE.get()
+    key = b""
+    if store is not None:
+        key = _fit_key(frequency, response, weight, n_poles, iterations, (f_lo, f_hi),
+                       constant, n_real)  # fmt: skip
+        if key in store:
+            return store[key].copy()
     poles = starting_poles(f_lo, f_hi, max(1, (n_poles - n_real) // 2), n_real=n_real)
     for _ in range(iterations):
         poles = relocate_poles(frequency, response, weight, poles, constant)
+    if store is not None:
+        while len(store) >= REMEMBERED_FITS:
+            del store[next(iter(store))]
+        store[key] = poles.copy()
     return poles
+
+
+@contextlib.contextmanager
+def remembered(store: dict[bytes, np.ndarray]) -> Iterator[None]:
+    """Inside, :func:`vector_fit_poles` keeps the poles it finds in ``store`` (the
+    caller's, at most :data:`REMEMBERED_FITS`) and returns them again, without the
+    relocations, for the same arguments bit for bit (the same arithmetic on the same
+    numbers gives the same poles): for a caller that fits the same receptances more than
+    once (the tests' runs of one track with other wheels or speeds), which owns the
+    store and its lifetime."""
+    token = _STORE.set(store)
+    try:
+        yield
+    finally:
+        _STORE.reset(token)
+
+
+def _fit_key(frequency: np.ndarray, response: np.ndarray, weight: np.ndarray, *args) -> bytes:
+    """A digest of :func:`vector_fit_poles`' arguments: the arrays' shapes and bytes, the
+    pole count, iterations, starting band, constant and real poles (``args``)."""
+    digest = hashlib.blake2b(repr(args).encode(), digest_size=32)
+    for a in (frequency, response, weight):
+        a = np.ascontiguousarray(a)
+        digest.update(repr((a.dtype.str, a.shape)).encode())
+        digest.update(a.data)
+    return digest.digest()
 
 
 def fit_error(model: PoleResidueModel, frequency: np.ndarray, response: np.ndarray,
