@@ -44,6 +44,11 @@ from tests.test_time_domain_multiwheel import (
 )
 
 AMPLITUDE = 1e-8  # [m] each line
+#: the tests that fit the same receptances (tests.test_time_domain_multiwheel.FITS) run in
+#: one xdist worker, so that the later ones find the fits (xdist_group)
+METRO_FITS = pytest.mark.xdist_group("metro_slab_causal_fits")
+TWO_LAYER_FITS = pytest.mark.xdist_group("two_layer_causal_fits")
+BALLASTED_FITS = pytest.mark.xdist_group("ballasted_sleeper_fits")
 #: a slow train on discrete supports [m/s] and the wheels' offsets [m] there (on the
 #: kernel positions, a/8 apart: 0.075 m for 0.60 m sleepers, 0.08125 m for 0.65 m)
 SLOW = "0.02 m/s"
@@ -117,6 +122,7 @@ def test_a_wheel_off_the_leading_wheels_grid_reads_the_roughness_itself():
     np.testing.assert_allclose(r, 1e-8 * np.cos(2 * np.pi * x / wavelength), rtol=0, atol=1e-17)
 
 
+@METRO_FITS
 @pytest.mark.slow(cpu_s=4)
 def test_metro_half_car_at_its_speed_matches_frequency_domain():
     """The metro half car (wheels at 0, 2.5, 15.7, 18.2 m) at the scenario's 70 km/h on
@@ -136,6 +142,7 @@ def test_one_wheel_on_the_two_layer_track_at_its_speed_matches_frequency_domain(
     assert np.max(_moving_error("ballasted_two_layer_continuous", one=True)) < 0.01
 
 
+@TWO_LAYER_FITS
 @pytest.mark.slow(cpu_s=13)
 def test_four_wheels_on_the_two_layer_track_slowly_match_frequency_domain():
     """Four wheelsets (0, 2.5, 12, 14.5 m) at 2 m/s on the two-layer track, causal
@@ -144,6 +151,7 @@ def test_four_wheels_on_the_two_layer_track_slowly_match_frequency_domain():
     assert np.max(_moving_error("ballasted_two_layer_continuous", speed="2 m/s")) < 0.01
 
 
+@TWO_LAYER_FITS
 @pytest.mark.slow(cpu_s=29)
 def test_four_wheels_on_the_two_layer_track_at_its_speed_match_frequency_domain():
     """Four wheelsets at the scenario's 100 km/h on the two-layer track, causal damping:
@@ -151,6 +159,7 @@ def test_four_wheels_on_the_two_layer_track_at_its_speed_match_frequency_domain(
     assert np.max(_moving_error("ballasted_two_layer_continuous")) < 0.01
 
 
+@BALLASTED_FITS
 @pytest.mark.parametrize(
     "n_wheels",
     [
@@ -205,6 +214,7 @@ def test_moving_frame_matrix_is_the_closed_form_for_several_loads(fraction):
     assert np.max(np.abs(a_t - want) / scale) < 1e-3
 
 
+@BALLASTED_FITS
 @pytest.mark.slow(cpu_s=4)
 def test_transfers_not_causal_enough_are_refitted_with_their_own_poles(monkeypatch):
     """Several wheels on a viscous track whose inverse-FFT transfer kernels count as not

@@ -128,6 +128,7 @@ def causal_four():
         return name, sc, track, vehicle, prepare(sc, track, vehicle)
 
 
+@pytest.mark.xdist_group("metro_slab_causal_fits")  # FITS: with the half car at speed
 def test_four_wheels_on_causal_damping_match_frequency_domain(causal_four):
     """Four wheels, linear contact, five roughness lines at once (20, 63, 200, 630 Hz and
     2 kHz, 10 nm): the steady forces of every wheel within 1 % of the frequency
@@ -159,6 +160,7 @@ def test_four_wheels_on_causal_damping_match_frequency_domain(causal_four):
     assert 0.0 < summary["time_domain.fit_local_error"] <= LOCAL_TOLERANCE
 
 
+@pytest.mark.xdist_group("metro_slab_causal_fits")  # FITS: with the half car at speed
 def test_four_wheel_kernels_are_passive_on_a_dense_grid(causal_four):
     """The four-wheel kernels the loop runs on: on an FFT grid of odd length (at least 6
     points per ``pi / L``, none of them on the enforcement's power-of-two grid but 0)
@@ -213,6 +215,7 @@ def test_several_wheels_on_a_hysteretic_track_run_on_its_causal_fit():
     assert "time_domain.fit_local_error" not in s  # hysteretic: the bound against the peak
 
 
+@pytest.mark.xdist_group("metro_slab_causal_fits")  # FITS: with the half car at speed
 def test_a_matrix_the_enforcement_cannot_make_passive_is_refused(monkeypatch):
     """When the passivity enforcement does not reach a passive matrix (here: allowed no
     round) the time domain is refused with a clear error (a ModelInputError, which the
