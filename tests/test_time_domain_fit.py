@@ -197,3 +197,59 @@ def test_a_refit_given_the_point_receptances_is_the_same_fit():
     assert np.array_equal(given.point.poles, own.point.poles)
     assert np.array_equal(given.discrete.residues, own.discrete.residues)
     assert given.error == own.error and given.local_max_error == own.local_max_error
+
+
+@pytest.mark.parametrize("rows", [301, 1966])
+def test_shared_left_reflectors_give_dgeqrf_triangles_bit_for_bit(rows):
+    """relocate_poles' R22 from the left block's reflectors computed once
+    (householder.SharedLeft) is dgeqrf's triangle of ``[left | right]`` bit for bit, for
+    every column count modulo 4 of both blocks (up to the 128 columns dgeqrf factors
+    unblocked): the same operations, each BLAS call with dgeqr2's column count modulo 4
+    (without the dummy columns that keep it, 1 ulp off). Bitwise, not to a tolerance:
+    the 60-100-pole fits amplify a 1e-15 change of their inputs to several per cent of
+    their error (issue 15)."""
+    from scipy.linalg.lapack import dgeqrf
+
+    from solver.time_domain import householder
+
+    assert householder.agrees()
+    rng = np.random.default_rng(rows)
+    for k, n in [(5, 5), (6, 7), (12, 13), (13, 15), (30, 31), (40, 41), (63, 64), (60, 62)]:
+        left = np.asfortranarray(rng.standard_normal((rows, k)))
+        shared = householder.SharedLeft(left, n)
+        for _ in range(2):
+            right = rng.standard_normal((rows, n)) * rng.uniform(0.1, 10.0, n)
+            qr = dgeqrf(np.asfortranarray(np.hstack([left, right])))[0]
+            assert np.array_equal(shared.triangle(right), np.triu(qr[k : k + n, k:]))
+
+
+def test_remembered_fits_are_the_fits_and_skip_the_relocations(monkeypatch):
+    """Inside vector_fit.remembered a second vector_fit_poles with the same arguments
+    returns the first one's poles (equal arrays, no relocation run); arguments one ulp
+    apart, or another pole count, are fitted anew; the store keeps at most
+    REMEMBERED_FITS fits."""
+    import solver.time_domain.vector_fit as vf
+
+    true = PoleResidueModel(POLES, RESIDUES, np.array([1e-3]))
+    f = np.linspace(1.0, 2000.0, 400)
+    h = true(f)
+    runs = []
+    real = vf.relocate_poles
+    monkeypatch.setattr(vf, "relocate_poles", lambda *a, **k: runs.append(1) or real(*a, **k))
+    store: dict = {}
+    with vf.remembered(store):
+        first = vf.vector_fit_poles(f, h, 6, iterations=5)
+        assert len(runs) == 5
+        again = vf.vector_fit_poles(f, h, 6, iterations=5)
+        assert len(runs) == 5 and np.array_equal(again, first)
+        again[0] = 0.0  # the caller's copy
+        assert np.array_equal(vf.vector_fit_poles(f, h, 6, iterations=5), first)
+        vf.vector_fit_poles(f, h * (1 + 2**-52), 6, iterations=5)
+        vf.vector_fit_poles(f, h, 8, iterations=5)
+        assert len(runs) == 15 and len(store) == 3
+    assert np.array_equal(first, vf.vector_fit_poles(f, h, 6, iterations=5))  # outside: fitted
+    assert len(runs) == 20
+    monkeypatch.setattr(vf, "REMEMBERED_FITS", 2)
+    with vf.remembered(store):
+        vf.vector_fit_poles(f, h, 4, iterations=1)
+    assert len(store) == 2

@@ -24,6 +24,7 @@ import pytest
 from solver.contact import linear_contact_stiffness, scenario_hertz_constant
 from solver.time_domain.loop import run_fast
 from solver.time_domain.simulate import excitation, prepare
+from solver.time_domain.vector_fit import remembered
 from tests.conftest import SCENARIOS
 from tests.test_time_domain_causal_track import _Masses
 from tests.test_time_domain_doubles import sinusoid
@@ -33,6 +34,11 @@ LINES = np.array([20.0, 63.0, 200.0, 630.0, 2000.0])
 #: the steady window [s] the amplitudes are read over (five periods of 20 Hz)
 WINDOW = 0.25
 FS = 20e3
+#: the vector fits of the tests' tracks, kept for the other tests of this process that fit
+#: the same receptances (vector_fit.remembered: the same poles bit for bit; the metro
+#: slab track's 60-pole fits at 2 m/s here and at 70 km/h in test_time_domain_moving_wheels,
+#: the two-layer track's and the ballasted sleepers' for other wheels or speeds)
+FITS: dict = {}
 
 
 def _scenario(name, model, duration="0.6 s", speed=None):
@@ -118,9 +124,11 @@ def causal_four():
     name, model = "metro_slab_steel_wheel", "causal"
     sc = _scenario(name, model, speed="2 m/s")
     track, vehicle = build_track(sc), _vehicle(sc)
-    return name, sc, track, vehicle, prepare(sc, track, vehicle)
+    with remembered(FITS):
+        return name, sc, track, vehicle, prepare(sc, track, vehicle)
 
 
+@pytest.mark.xdist_group("metro_slab_causal_fits")  # FITS: with the half car at speed
 def test_four_wheels_on_causal_damping_match_frequency_domain(causal_four):
     """Four wheels, linear contact, five roughness lines at once (20, 63, 200, 630 Hz and
     2 kHz, 10 nm): the steady forces of every wheel within 1 % of the frequency
@@ -152,6 +160,7 @@ def test_four_wheels_on_causal_damping_match_frequency_domain(causal_four):
     assert 0.0 < summary["time_domain.fit_local_error"] <= LOCAL_TOLERANCE
 
 
+@pytest.mark.xdist_group("metro_slab_causal_fits")  # FITS: with the half car at speed
 def test_four_wheel_kernels_are_passive_on_a_dense_grid(causal_four):
     """The four-wheel kernels the loop runs on: on an FFT grid of odd length (at least 6
     points per ``pi / L``, none of them on the enforcement's power-of-two grid but 0)
@@ -206,6 +215,7 @@ def test_several_wheels_on_a_hysteretic_track_run_on_its_causal_fit():
     assert "time_domain.fit_local_error" not in s  # hysteretic: the bound against the peak
 
 
+@pytest.mark.xdist_group("metro_slab_causal_fits")  # FITS: with the half car at speed
 def test_a_matrix_the_enforcement_cannot_make_passive_is_refused(monkeypatch):
     """When the passivity enforcement does not reach a passive matrix (here: allowed no
     round) the time domain is refused with a clear error (a ModelInputError, which the
@@ -217,7 +227,7 @@ def test_a_matrix_the_enforcement_cannot_make_passive_is_refused(monkeypatch):
 
     sc = _scenario("metro_slab_steel_wheel", "causal", duration="0.05 s", speed="2 m/s")
     monkeypatch.setattr(pv, "ITERATIONS", 0)
-    with pytest.raises(ModelInputError, match="not passive") as err:
+    with pytest.raises(ModelInputError, match="not passive") as err, remembered(FITS):
         prepare(sc, build_track(sc), _vehicle(sc))
     assert "frequency-domain results stand" in str(err.value)
     assert isinstance(err.value, STEP_FAILURES)
