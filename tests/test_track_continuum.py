@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from solver.scenario import ContinuumLayer, ContinuumSubstructure, Mass, Rail, Spring, Track
-from solver.track import beam, build_track
+from solver.track import beam, build_track, periodic
 from solver.track.continuum import ContinuumBay, finite_row
-from solver.track.periodic import secular_zeros, symbol_zeros
+from solver.track.periodic import secular_zeros, solve_lattice, symbol_zeros
 
 SPACING = 0.6
 SLEEPER = 150.0  # kg per rail seat
@@ -152,3 +152,112 @@ def test_track_static_receptance_is_the_low_frequency_limit(track):
     a = track.point_receptance(np.array([0.0, 0.05]), [0.0, 0.3])
     np.testing.assert_allclose(a[0], a[1], rtol=2e-4)
     assert track.warnings == []
+
+
+def _seat_receptance_by_bloch_integral(track, f: np.ndarray) -> np.ndarray:
+    """Rail point receptance at a rail seat [m/N] from the Floquet-Bloch transform over
+    the seats, an evaluation independent of the lattice's multipliers and sums.
+
+    With the seat sequences' symbols ``G^(t) = sum_j A_j (1 - r_j^2) / (1 + r_j^2 -
+    2 r_j cos t)`` (the free rail between seats, ``r_j = e^(-mu_j L)``) and ``H^(t)`` the
+    same of the layers' non-local waves (``c_l``, ``lam_l``), a load on seat 0 gives
+    reactions ``R^ = s G^ / (1 + s G^ + s H^)`` and ``w(0) = G(0) - sum_n G(nL) R_n``,
+    i.e. ``w(0) = (1 / 2 pi) int dt / (1 / G^ + s / (1 + s H^))``, ``s`` the pad in
+    series with the local ``h0``. The integrand has no cancellation (the lattice
+    subtracts the free rail's rigid motion, ~1e6 times the result at 0.01 Hz) and
+    peaks near ``t = 0`` over widths down to the layers' long wave (``|1 - lam|``
+    1.2e-4 at 0.01 Hz): Gauss-Legendre, 32 nodes on each of 18 panels graded by
+    10^(1/2) from pi down to pi 1e-9 and on [0, pi 1e-9] (64 nodes on 24 panels
+    change it by at most 3e-12 at 0.01-1 Hz).
+    """
+    omega = 2 * np.pi * f
+    rail = beam.free_rail(RAIL, omega)
+    ker = track.continuum.kernel(omega)
+    kp = track.layers.pad.complex_stiffness(omega) + 0j * omega
+    s = (kp / (1.0 + kp * ker.h0))[:, None]
+    edges = np.concatenate([[0.0], np.pi * np.logspace(-9, 0, 19)])
+    x, wq = np.polynomial.legendre.leggauss(32)
+    half = 0.5 * (edges[1:] - edges[:-1])[:, None]
+    theta = (half * (x + 1) + edges[:-1, None]).ravel()
+    weight = (half * wq).ravel()
+    cos = np.cos(theta)[None, None, :]
+
+    def symbol(c, r):
+        c, r = c[:, :, None], r[:, :, None]
+        return np.sum(c * (1 - r**2) / (1 + r**2 - 2 * r * cos), axis=1)
+
+    g = symbol(rail.amplitude, np.exp(-rail.decay * SPACING))
+    h = symbol(ker.c, ker.lam)
+    return (1.0 / (1.0 / g + s / (1.0 + s * h))) @ weight / np.pi  # even in t: [0, pi]
+
+
+@pytest.mark.parametrize("compiled", [False, True], ids=["numpy", "compiled"])
+def test_low_frequency_seat_receptance_against_bloch_integral(track, monkeypatch, compiled):
+    """The lattice's point receptance at a seat at 0.01-1 Hz against the Bloch integral.
+
+    Near 0 Hz the layers' long (longitudinal) wave has a weight ~1e-12 of the kernel's
+    largest in the secular equation (2), so a Floquet zero lies within 4e-15 (0.01 Hz)
+    to 5e-13 (0.05 Hz) of its pole: from plain eigenvalues and differences
+    ``lambda - rho`` the receptance was 3.5e5 times too large at 0.01 Hz, 70 % off at
+    0.02 Hz, 2e-5 at 0.05 Hz and 2e-7 at 0.1 Hz, and changed with the BLAS thread
+    count. The wave still matters (dropping it changes the receptance by 2.4e-6 at
+    0.01 Hz, 2.4e-4 at 1 Hz: its small amplitude spans ~1 / |1 - lam| seats). The
+    lattice's rigid-motion subtraction costs ~eps G(0) / w (1e-10 at 0.01 Hz);
+    measured 5.5e-10 at 0.01 Hz, 1.2e-10 at 0.02 Hz, 3.2e-11 at 0.05-1 Hz (where the
+    integral's own error is ~1e-11; an mpmath evaluation of the lattice's formulas
+    agrees with the lattice to 2.5e-10, 2e-10, 3e-11, 1.5e-11, 5e-13), so rtol 1e-8.
+    Both lattice-sum paths.
+    """
+    if compiled:
+        monkeypatch.setattr(periodic, "COMPILED_ABOVE", 0)
+    f = np.array([0.01, 0.02, 0.05, 0.1, 1.0])
+    track._cache = None
+    got = track.point_receptance(f, [0.0])[:, 0]
+    np.testing.assert_allclose(got, _seat_receptance_by_bloch_integral(track, f), rtol=1e-8)
+
+
+def test_kernel_term_of_zero_weight_drops_out(track):
+    """A kernel term with ``kappa_j = 0`` has its Floquet zero exactly at its pole
+    (``lambda = rho_j``, ``U_jl`` infinite: NaN receptances before the rows of (3)
+    were scaled); the lattice equals the one without that term (deflation). At 1 and
+    30 Hz, loads at a seat and mid-bay, responses to 2 m: measured 3.1e-12 (rtol
+    1e-10)."""
+    f = np.array([1.0, 30.0])
+    omega = 2 * np.pi * f
+    rail = beam.free_rail(RAIL, omega)
+    ker = track.continuum.kernel(omega)
+    kp = track.layers.pad.complex_stiffness(omega) + 0j * omega
+    seat = kp / (1.0 + kp * ker.h0)
+    kappa = seat[:, None] * np.concatenate([rail.amplitude, ker.c], axis=1)
+    rho = np.concatenate([np.exp(-rail.decay * SPACING), ker.lam], axis=1)
+    zeta = np.array([0.0, 0.25])
+    x = np.array([[0.0, 0.3, 1.7], [0.25, -0.4, 2.0]])
+    for j in (2, kappa.shape[1] - 1):  # the layers' largest and last waves
+        dead = kappa.copy()
+        dead[:, j] = 0.0
+        lat = solve_lattice(rail, dead, rho, SPACING, secular=True)
+        got = lat.rail_responses(zeta, x, *lat.amplitudes(zeta))
+        keep = np.arange(kappa.shape[1]) != j
+        less = solve_lattice(rail, kappa[:, keep], rho[:, keep], SPACING, secular=True)
+        want = less.rail_responses(zeta, x, *less.amplitudes(zeta))
+        np.testing.assert_allclose(got, want, rtol=1e-10)
+        at_pole = (lat.near == j) & (lat.gap == 0.0)  # lambda = rho_j exactly
+        assert np.all(at_pole.sum(axis=1) == 1)
+
+
+def test_receptance_does_not_depend_on_the_frequency_grid(track):
+    """The layers' kernel keeps, at every frequency of a grid, as many waves as its
+    highest frequency needs (the rectangular (nf, J) layout): at 0.05-21 Hz the extra
+    waves have weights ~1e-12 of the largest and ratios down to 1e-13 per bay (poles
+    ``p ~ 1e13``, eigenvalue errors ~1e-3). Each frequency alone (fewer waves) must
+    give the same receptance to the kernel's truncation: waves below
+    ``WAVE_TOLERANCE`` = 1e-7 of H(0) at the next seat, measured 2.1e-8 (rtol 1e-6).
+    Before, 4e6 times too large at 0.05 Hz."""
+    f = np.array([0.05, 1.0, 21.0, 300.0, 2000.0])
+    track._cache = None
+    grid = track.point_receptance(f, [0.0, 0.3])
+    assert track.lattice(f).rho.shape[1] > 15  # the waves the grid's top needs
+    for i in range(f.size):
+        track._cache = None
+        alone = track.point_receptance(f[i : i + 1], [0.0, 0.3])[0]
+        np.testing.assert_allclose(grid[i], alone, rtol=1e-6)

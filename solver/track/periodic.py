@@ -62,29 +62,134 @@ def symbol_zeros(kappa: np.ndarray, rho: np.ndarray) -> np.ndarray:
     return polyroots(poly)
 
 
-def secular_zeros(kappa: np.ndarray, rho: np.ndarray, polish: int = 2) -> np.ndarray:
+def secular_zeros(kappa: np.ndarray, rho: np.ndarray) -> np.ndarray:
     """The zeros ``w_l`` of the symbol (2), as eigenvalues, shape (nf, J).
 
     Written as ``sigma(w) = 1 + sum_j u_j / (p_j - w)`` with ``p_j = rho_j + 1/rho_j``
     and ``u_j = kappa_j (1 - rho_j^2) / rho_j``, the zeros are the eigenvalues of the
     diagonal-plus-rank-one matrix ``diag(p) + u 1^T`` (``det(diag(p) - w + u 1^T) =
-    prod_j (p_j - w) sigma(w)``), then ``polish`` Newton steps on ``sigma``. Unlike the
-    expanded polynomial of :func:`symbol_zeros` this stays well conditioned with many
-    kernel terms (the continuum layers' waves, :mod:`solver.track.continuum`).
+    prod_j (p_j - w) sigma(w)``), refined as offsets from their nearest poles
+    (:func:`secular_offsets`). Unlike the expanded polynomial of :func:`symbol_zeros`
+    this stays well conditioned with many kernel terms (the continuum layers' waves,
+    :mod:`solver.track.continuum`).
     """
+    near, delta = secular_offsets(kappa, rho)
+    return np.take_along_axis(rho + 1.0 / rho, near, 1) + delta
+
+
+#: Newton steps at most per zero of the secular equation (each zero stops at round-off:
+#: 1-3 steps from the eigenvalues, ~6 where kernel terms with |rho| ~ 1e-13 make the
+#: eigenvalues' absolute error ~1e-3, halvings of rejected steps included)
+SECULAR_STEPS = 60
+
+
+def secular_offsets(kappa: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The zeros of (2) as offsets from their nearest poles: ``w_l = p_n(l) + delta_l``.
+
+    ``kappa``, ``rho`` (nf, J) as in :func:`symbol_zeros`. A kernel term whose weight
+    ``u_j`` is small beside the rest of ``sigma`` at its pole ``p_j`` (a long wave of
+    the continuum layers near 0 Hz: ``|u_j|`` 3e-12 of the largest at 0.05 Hz; the
+    waves a frequency does not need in the kernel's rectangular (nf, J) layout) has a
+    zero next to that pole, ``delta ~ u_j / sigma_j(p_j)``. The eigenvalues of
+    :func:`secular_zeros` give the zeros only to ``eps max(|p|, |u|)`` absolute (1e-3
+    with a term of ``|rho|`` 1e-13), so such an offset and the multiplier's
+    ``lambda - rho_j`` not at all. As in the secular equation of Dongarra & Sorensen
+    (SIAM J. Sci. Stat. Comput. 8, 1987, s139; LAPACK ``zlaed4``), each zero is solved
+    for relative to its nearest pole with the differences of the poles formed directly,
+    ``p_i - p_n = (rho_i - rho_n)(1 - 1 / (rho_i rho_n))``: Newton steps on
+    ``g(delta) = delta psi(delta) - u_n``, ``psi = 1 + sum_{i != n} u_i / (p_i - p_n -
+    delta)`` (``sigma`` times ``-delta``, without the pole at ``delta = 0``) from the
+    eigenvalues until the step is round-off (:data:`SECULAR_STEPS` at most), a step
+    kept only where it lowers ``|g|`` (else halved); then once more from the pole
+    nearest the converged zero where that is another. Returns ``near`` (nf, J) the
+    index ``n(l)`` and ``delta`` (nf, J).
+    """
+    nf, nj = rho.shape
     p = rho + 1.0 / rho
     u = kappa * (1.0 - rho**2) / rho
-    nj = rho.shape[1]
-    mat = np.zeros((rho.shape[0], nj, nj), complex)
+    mat = np.zeros((nf, nj, nj), complex)
     mat[:, np.arange(nj), np.arange(nj)] = p
     mat += u[:, :, None]
     w = np.linalg.eigvals(mat)
-    for _ in range(polish):
-        q = 1.0 / (p[:, None, :] - w[:, :, None])  # (nf, l, j)
-        f = 1.0 + np.einsum("fj,flj->fl", u, q)
-        df = np.einsum("fj,flj->fl", u, q * q)
-        w = w - np.where(df != 0, f / np.where(df != 0, df, 1.0), 0.0)
-    return w
+    near = np.argmin(np.abs(w[:, :, None] - p[:, None, :]), axis=2)  # (nf, l)
+    delta = w - np.take_along_axis(p, near, 1)
+    zero_f = np.repeat(np.arange(nf), nj)  # each zero's frequency, zeros flattened
+    near, delta = near.ravel(), delta.ravel()
+    delta, gaps = _polish_offsets(u, rho, zero_f, near, delta)
+    # the pole nearest the converged zero, from the accurate differences
+    dist = np.abs(delta[:, None] - gaps)
+    dist[np.arange(near.size), near] = np.abs(delta)  # the pole n itself
+    moved = np.flatnonzero(np.argmin(dist, axis=1) != near)
+    if moved.size:
+        other = np.argmin(dist[moved], axis=1)
+        start = delta[moved] - gaps[moved, other]
+        near[moved] = other
+        delta[moved], _ = _polish_offsets(u, rho, zero_f[moved], other, start)
+    return near.reshape(nf, nj), delta.reshape(nf, nj)
+
+
+def _polish_offsets(u, rho, zero_f, near, delta):
+    """Newton steps of :func:`secular_offsets` on the zeros ``delta`` (m,) next to the
+    poles ``near`` (m,) of the frequencies ``zero_f`` (m,); ``u``, ``rho`` (nf, J).
+    Returns the offsets and the poles' differences ``p_i - p_n`` (m, J) (1 at ``n``)."""
+    m = near.size
+    rows = np.arange(m)
+    rho_z, others = rho[zero_f], u[zero_f]  # (m, J) copies
+    rho_n = rho_z[rows, near][:, None]
+    u_n = others[rows, near]
+    gaps = (rho_z - rho_n) * (1.0 - 1.0 / (rho_z * rho_n))
+    gaps[rows, near] = 1.0  # the pole n itself: its term is taken out of psi
+    others[rows, near] = 0.0
+
+    def newton(sel, at):
+        """|g| at ``at`` and the Newton step there, for the zeros ``sel`` (None: all)."""
+        gap, weight = (gaps, others) if sel is None else (gaps[sel], others[sel])
+        inv = 1.0 / (gap - at[:, None])
+        q = weight * inv
+        psi = 1.0 + q.sum(axis=1)
+        g = at * psi - u_n if sel is None else at * psi - u_n[sel]
+        dg = psi + at * np.einsum("mj,mj->m", q, inv)
+        return np.abs(g), np.where(dg != 0, g / np.where(dg != 0, dg, 1.0), 0.0)
+
+    delta = np.array(delta, complex)
+    idx = rows
+    size, step = newton(None, delta)
+    eps = np.finfo(float).eps
+    for _ in range(SECULAR_STEPS):
+        going = np.abs(step) > 4.0 * eps * np.abs(delta[idx])  # else converged
+        if not going.all():
+            idx, size, step = idx[going], size[going], step[going]
+        if idx.size == 0:
+            break
+        trial = delta[idx] - step
+        new_size, new_step = newton(None if idx.size == m else idx, trial)
+        better = new_size < size
+        delta[idx] = np.where(better, trial, delta[idx])
+        size = np.where(better, new_size, size)
+        step = np.where(better, new_step, 0.5 * step)
+    return delta, gaps
+
+
+def offset_multipliers(rho_n: np.ndarray, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Multipliers ``lambda`` (``|lambda| <= 1``) of the zeros ``w = p_n + delta`` and
+    their offsets ``lambda - rho_n`` from the pole's ratio, both accurate to round-off
+    relative to themselves (:func:`inner_root` of ``w`` loses ``lambda - rho_n``, and
+    near ``w = 2`` much of ``lambda``).
+
+    ``lambda = rho_n + d`` with ``lambda + 1/lambda = rho_n + 1/rho_n + delta``:
+    ``rho d^2 + (rho^2 - 1 - delta rho) d - delta rho^2 = 0``, whose root of the
+    smaller modulus is ``d = -delta rho^2 / q`` (``q`` the stable half-sum); where
+    ``rho + d`` lies outside the unit circle the multiplier is its inverse.
+    ``rho_n``, ``delta`` (nf, J). Returns ``lambda`` and ``lambda - rho_n`` (nf, J).
+    """
+    b = rho_n**2 - 1.0 - delta * rho_n
+    root = np.sqrt(b * b + 4.0 * delta * rho_n**3)
+    root = np.where((np.conj(b) * root).real >= 0, root, -root)
+    small = -delta * rho_n**2 / (-0.5 * (b + root))
+    t = rho_n + small
+    inside = np.abs(t) <= 1.0
+    lam = np.where(inside, t, 1.0 / t)
+    return lam, np.where(inside, small, lam - rho_n)
 
 
 def inner_root(w: np.ndarray) -> np.ndarray:
@@ -130,12 +235,18 @@ class Lattice:
 
     ``rail``: free-rail kernel (J_r terms); ``rho`` (nf, J) ratios per bay of all kernel
     terms (the rail's first); ``lam`` (nf, J) Floquet multipliers; ``spacing`` L [m].
+    ``near`` (nf, J) and ``gap`` (nf, J), where the multipliers were solved as offsets
+    from the poles (:func:`secular_offsets`): the kernel term ``n(l)`` whose pole each
+    zero is nearest and ``lambda_l - rho_n(l)`` to round-off relative to itself; then
+    (3) is solved with those differences and its rows scaled (:meth:`_system`).
     """
 
     rail: ExponentialKernel
     rho: np.ndarray
     lam: np.ndarray
     spacing: float
+    near: np.ndarray | None = None
+    gap: np.ndarray | None = None
 
     @property
     def n_rail(self) -> int:
@@ -169,9 +280,12 @@ class Lattice:
         k = (self.spacing / n) * np.arange(n + 1)
         table = np.exp(-self.rail.decay[:, :, None] * k[None, None, :])  # (nf, Jr, n + 1)
         e_plus, e_minus = table[:, :, n:0:-1], table[:, :, :n]
-        sum_matrix, diff_matrix = self._system()
+        sum_matrix, diff_matrix, scale = self._system()
         inv_sum = np.linalg.inv(sum_matrix)[:, :, :nr]  # (nf, J, Jr)
         inv_diff = np.linalg.inv(diff_matrix)[:, :, :nr]
+        if scale is not None:  # (S A)^-1 S = A^-1, S the rows' scales
+            inv_sum = inv_sum * scale[:, None, :nr]
+            inv_diff = inv_diff * scale[:, None, :nr]
         p, q = 0.5 * (inv_sum - inv_diff), 0.5 * (inv_sum + inv_diff)
         return p @ e_plus + q @ e_minus, q @ e_plus + p @ e_minus
 
@@ -181,22 +295,56 @@ class Lattice:
         nr, nj = self.n_rail, self.rho.shape[1]
         e_plus = np.zeros((self.rho.shape[0], nj, rail_plus.shape[-1]), complex)
         e_minus = np.zeros_like(e_plus)
+        sum_matrix, diff_matrix, scale = self._system()
+        if scale is not None:  # the rows of (3) as scaled in the matrices
+            rail_plus = rail_plus * scale[:, :nr, None]
+            rail_minus = rail_minus * scale[:, :nr, None]
         e_plus[:, :nr] = rail_plus
         e_minus[:, :nr] = rail_minus
-        sum_matrix, diff_matrix = self._system()
         total = np.linalg.solve(sum_matrix, e_plus + e_minus)  # (3), sum of the two rows
         diff = np.linalg.solve(diff_matrix, e_minus - e_plus)  # (3), second minus first
         return 0.5 * (total + diff), 0.5 * (total - diff)
 
-    def _system(self) -> tuple[np.ndarray, np.ndarray]:
+    def gaps(self, rows: int | None = None) -> np.ndarray:
+        """``lambda_l - rho_j`` for the first ``rows`` kernel terms (all by default),
+        (nf, rows, J): with :attr:`gap`, ``gap_l + (rho_n(l) - rho_j)`` (exactly
+        ``gap_l`` at ``j = n(l)``), else the plain difference."""
+        rho = self.rho[:, :rows, None]
+        if self.gap is None or self.near is None:
+            return self.lam[:, None, :] - rho
+        rho_n = np.take_along_axis(self.rho, self.near, 1)
+        return self.gap[:, None, :] + (rho_n[:, None, :] - rho)
+
+    def _system(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """The two J x J matrices of (3), (nf, J, J) [-]: ``A = V - U`` (the sum of its
         two rows) and ``B = U + V`` (second minus first), ``U = rho / (lambda - rho)``,
-        ``V = rho / (1 - rho lambda)``."""
+        ``V = rho / (1 - rho lambda)``, and the scales of their rows (nf, J) or None.
+
+        With :attr:`gap` (:func:`secular_offsets`) each row ``j`` is multiplied by
+        ``s_j / rho_j``, ``s_j = lambda_l* - rho_j`` the smallest of its differences
+        (:meth:`gaps`): its largest entry ``U_jl*`` becomes exactly 1, the others
+        ``s_j / (lambda_l - rho_j)`` and ``s_j / (1 - rho_j lambda_l)``. A kernel term
+        of negligible weight has a zero at its pole (``s_j`` 4e-15 at 0.01 Hz, 0 when
+        ``kappa_j = 0``), where ``U`` is ~1/s_j and the unscaled system has condition
+        numbers of 1e15-1e17; scaled, the row fixes the wave ``l*``'s amplitude
+        (``O(s_j)``) and the system stays well conditioned down to ``s_j = 0``, where
+        the wave drops out (the term's deflation). The right-hand sides' rows take the
+        same scales (returned).
+        """
         rho = self.rho[:, :, None]
         lam = self.lam[:, None, :]
-        u = rho / (lam - rho)
-        v = rho / (1.0 - rho * lam)
-        return v - u, u + v
+        if self.gap is None:
+            u = rho / (lam - rho)
+            v = rho / (1.0 - rho * lam)
+            return v - u, u + v, None
+        diff = self.gaps()
+        size = diff.real**2 + diff.imag**2
+        pick = np.argmin(size, axis=2)[:, :, None]  # (nf, J, 1): l* of each row
+        least = np.take_along_axis(diff, pick, 2)
+        u = least / np.where(diff == 0, 1.0, diff)  # U s / rho; 0 where diff = 0 = s
+        np.put_along_axis(u, pick, 1.0, 2)
+        v = least / (1.0 - rho * lam)
+        return v - u, u + v, (least / rho)[:, :, 0]
 
     def rail_responses(
         self,
@@ -221,7 +369,7 @@ class Lattice:
         lam = self.lam[:, None, None, :]  # (nf, 1, 1, J)
         rp = np.moveaxis(r_plus, 2, 1)[:, :, None, :]  # (nf, nl, 1, J)
         rm = np.moveaxis(r_minus, 2, 1)[:, :, None, :]
-        to_lam = 1.0 / (lam - rho_r)
+        to_lam = 1.0 / self.gaps(nr)[:, None]  # 1 / (lambda - rho_r)
         to_one = 1.0 / (1.0 - rho_r * lam)
         a1, b1, a2, b2 = rp * to_lam, rp * to_one, rm * to_lam, rm * to_one
         # a writable C-contiguous copy whatever ``x`` was (one numba specialisation)
@@ -373,9 +521,13 @@ def solve_lattice(
     """Floquet multipliers of the lattice (1) with kernel terms ``kappa``, ``rho`` (nf, J).
 
     The first ``J_r`` terms are the rail's (``kappa_j = s A_j``); ``rail`` its free
-    Green's function; ``spacing`` L [m]. ``secular`` finds the zeros of (2) as
-    eigenvalues (:func:`secular_zeros`; for many terms) instead of polynomial roots.
+    Green's function; ``spacing`` L [m]. ``secular`` finds the zeros of (2) as offsets
+    from their poles (:func:`secular_offsets`; for many terms, some of them of
+    negligible weight) instead of polynomial roots.
     """
-    zeros = secular_zeros(kappa, rho) if secular else symbol_zeros(kappa, rho)
-    lam = inner_root(zeros)  # Floquet multipliers from (2)
+    if secular:
+        near, delta = secular_offsets(kappa, rho)
+        lam, gap = offset_multipliers(np.take_along_axis(rho, near, 1), delta)
+        return Lattice(rail=rail, rho=rho, lam=lam, spacing=spacing, near=near, gap=gap)
+    lam = inner_root(symbol_zeros(kappa, rho))  # Floquet multipliers from (2)
     return Lattice(rail=rail, rho=rho, lam=lam, spacing=spacing)

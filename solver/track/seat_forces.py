@@ -496,7 +496,7 @@ def _rail_at_seat(lat, phases: np.ndarray):
     rp, rm = r_plus[:, None, :, 0], r_minus[:, None, :, 0]  # (nf, 1, J)
     rho_r = lat.rho[:, :nr, None]  # (nf, Jr, 1)
     lam = lat.lam[:, None, :]
-    to_lam, to_one = 1.0 / (lam - rho_r), 1.0 / (1.0 - rho_r * lam)
+    to_lam, to_one = 1.0 / lat.gaps(nr), 1.0 / (1.0 - rho_r * lam)  # 1 / (lambda - rho_r)
     a1, b1, a2, b2 = rp * to_lam, rp * to_one, rm * to_lam, rm * to_one  # (nf, Jr, J)
     c_right = a1.sum(-1) - b2.sum(-1)
     c_left = a2.sum(-1) - b1.sum(-1)
