@@ -203,9 +203,9 @@ def test_low_frequency_seat_receptance_against_bloch_integral(track, monkeypatch
     count. The wave still matters (dropping it changes the receptance by 2.4e-6 at
     0.01 Hz, 2.4e-4 at 1 Hz: its small amplitude spans ~1 / |1 - lam| seats). The
     lattice's rigid-motion subtraction costs ~eps G(0) / w (1e-10 at 0.01 Hz);
-    measured 5.5e-10 at 0.01 Hz, 1.2e-10 at 0.02 Hz, 3.2e-11 at 0.05-1 Hz (where the
-    integral's own error is ~1e-11; an mpmath evaluation of the lattice's formulas
-    agrees with the lattice to 2.5e-10, 2e-10, 3e-11, 1.5e-11, 5e-13), so rtol 1e-8.
+    measured 8.6e-10 at 0.01 Hz, 2.2e-10 at 0.02 Hz, <= 4.8e-11 at 0.05-1 Hz (where
+    the integral's own error is ~1e-11; an mpmath evaluation of the lattice's formulas
+    agrees with the lattice to 5.2e-10, 2.8e-10, 3.5e-11, 1.5e-11, 7e-13), so rtol 1e-8.
     Both lattice-sum paths.
     """
     if compiled:
@@ -220,7 +220,7 @@ def test_kernel_term_of_zero_weight_drops_out(track):
     """A kernel term with ``kappa_j = 0`` has its Floquet zero exactly at its pole
     (``lambda = rho_j``, ``U_jl`` infinite: NaN receptances before the rows of (3)
     were scaled); the lattice equals the one without that term (deflation). At 1 and
-    30 Hz, loads at a seat and mid-bay, responses to 2 m: measured 3.1e-12 (rtol
+    30 Hz, loads at a seat and mid-bay, responses to 2 m: measured 1.7e-11 (rtol
     1e-10)."""
     f = np.array([1.0, 30.0])
     omega = 2 * np.pi * f

@@ -78,44 +78,76 @@ def secular_zeros(kappa: np.ndarray, rho: np.ndarray) -> np.ndarray:
 
 
 #: Newton steps at most per zero of the secular equation (each zero stops at round-off:
-#: 1-3 steps from the eigenvalues, ~6 where kernel terms with |rho| ~ 1e-13 make the
-#: eigenvalues' absolute error ~1e-3, halvings of rejected steps included)
+#: 2-4 steps from the eigenvalues or first-order offsets, halvings of rejected steps
+#: included)
 SECULAR_STEPS = 60
+#: a kernel term is deflated from the eigenvalue problem (its zero started at the
+#: first-order offset ``u_j / psi_j(p_j)`` instead) where that offset is below this
+#: share of the distance from ``p_j`` to the nearest other pole
+DEFLATE = 1e-3
 
 
 def secular_offsets(kappa: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The zeros of (2) as offsets from their nearest poles: ``w_l = p_n(l) + delta_l``.
 
     ``kappa``, ``rho`` (nf, J) as in :func:`symbol_zeros`. A kernel term whose weight
-    ``u_j`` is small beside the rest of ``sigma`` at its pole ``p_j`` (a long wave of
-    the continuum layers near 0 Hz: ``|u_j|`` 3e-12 of the largest at 0.05 Hz; the
-    waves a frequency does not need in the kernel's rectangular (nf, J) layout) has a
-    zero next to that pole, ``delta ~ u_j / sigma_j(p_j)``. The eigenvalues of
-    :func:`secular_zeros` give the zeros only to ``eps max(|p|, |u|)`` absolute (1e-3
-    with a term of ``|rho|`` 1e-13), so such an offset and the multiplier's
-    ``lambda - rho_j`` not at all. As in the secular equation of Dongarra & Sorensen
-    (SIAM J. Sci. Stat. Comput. 8, 1987, s139; LAPACK ``zlaed4``), each zero is solved
-    for relative to its nearest pole with the differences of the poles formed directly,
-    ``p_i - p_n = (rho_i - rho_n)(1 - 1 / (rho_i rho_n))``: Newton steps on
-    ``g(delta) = delta psi(delta) - u_n``, ``psi = 1 + sum_{i != n} u_i / (p_i - p_n -
-    delta)`` (``sigma`` times ``-delta``, without the pole at ``delta = 0``) from the
-    eigenvalues until the step is round-off (:data:`SECULAR_STEPS` at most), a step
-    kept only where it lowers ``|g|`` (else halved); then once more from the pole
-    nearest the converged zero where that is another. Returns ``near`` (nf, J) the
-    index ``n(l)`` and ``delta`` (nf, J).
+    ``u_j`` is small beside the rest of ``sigma`` at its pole ``p_j``, ``psi_j(p_j)``
+    (a long wave of the continuum layers near 0 Hz: ``|u_j|`` 3e-12 of the largest at
+    0.05 Hz; the waves a frequency does not need in the kernel's rectangular (nf, J)
+    layout), has a zero next to that pole, ``delta ~ u_j / psi_j(p_j)``. Eigenvalues of
+    ``diag(p) + u 1^T`` (:func:`secular_zeros`) give the zeros only to
+    ``eps max(|p|, |u|)`` absolute (1e-3 with a term of ``|rho|`` 1e-13), so such an
+    offset and the multiplier's ``lambda - rho_j`` not at all. As in the secular
+    equation of Dongarra & Sorensen (SIAM J. Sci. Stat. Comput. 8, 1987, s139; LAPACK
+    ``zlaed4``):
+
+    1. deflation: a term whose first-order offset is below :data:`DEFLATE` of the
+       distance to the nearest other pole starts its zero there and leaves the
+       eigenvalue problem (per frequency; frequencies grouped by the terms kept), whose
+       other zeros it moves by about as little;
+    2. each zero is solved for relative to its nearest pole with the poles' differences
+       formed directly, ``p_i - p_n = (rho_i - rho_n)(1 - 1 / (rho_i rho_n))``: Newton
+       steps on ``g(delta) = delta psi(delta) - u_n``, ``psi = 1 + sum_{i != n} u_i /
+       (p_i - p_n - delta)`` (``sigma`` times ``-delta``, without the pole at
+       ``delta = 0``) on the whole equation until the step is round-off
+       (:data:`SECULAR_STEPS` at most), a step kept only where it lowers ``|g|``
+       (else halved); then once more from the pole nearest the converged zero where
+       that is another.
+
+    Returns ``near`` (nf, J) the index ``n(l)`` and ``delta`` (nf, J).
     """
     nf, nj = rho.shape
     p = rho + 1.0 / rho
     u = kappa * (1.0 - rho**2) / rho
-    mat = np.zeros((nf, nj, nj), complex)
-    mat[:, np.arange(nj), np.arange(nj)] = p
-    mat += u[:, :, None]
-    w = np.linalg.eigvals(mat)
-    near = np.argmin(np.abs(w[:, :, None] - p[:, None, :]), axis=2)  # (nf, l)
-    delta = w - np.take_along_axis(p, near, 1)
+    rr = rho[:, None, :] * rho[:, :, None]
+    diffs = (rho[:, None, :] - rho[:, :, None]) * (1.0 - 1.0 / rr)  # [f, n, i]: p_i - p_n
+    own = np.eye(nj, dtype=bool)
+    diffs[:, own] = 1.0  # placeholders, never used as differences
+    psi = 1.0 + np.where(own, 0.0, u[:, None, :] / diffs).sum(axis=2)  # psi_j(p_j)
+    dmin = np.where(own, np.inf, np.abs(diffs)).min(axis=2)
+    deflated = np.abs(u) <= DEFLATE * np.abs(psi) * dmin
+    first = u / np.where(psi != 0, psi, 1.0)
+    order = np.argsort(deflated, axis=1, kind="stable")  # the kept terms first
+    kept = nj - deflated.sum(axis=1)
+    near = np.empty((nf, nj), int)
+    delta = np.empty((nf, nj), complex)
+    for k in np.unique(kept):
+        fs = np.flatnonzero(kept == k)
+        if k:
+            terms = order[fs, :k]
+            mat = np.zeros((fs.size, k, k), complex)
+            mat[:, np.arange(k), np.arange(k)] = np.take_along_axis(p[fs], terms, 1)
+            mat += np.take_along_axis(u[fs], terms, 1)[:, :, None]
+            w = np.linalg.eigvals(mat)
+            at = np.argmin(np.abs(w[:, :, None] - p[fs][:, None, :]), axis=2)  # all poles
+            near[fs, :k] = at
+            delta[fs, :k] = w - np.take_along_axis(p[fs], at, 1)
+        rest = order[fs, k:]
+        near[fs, k:] = rest
+        delta[fs, k:] = np.take_along_axis(first[fs], rest, 1)
     zero_f = np.repeat(np.arange(nf), nj)  # each zero's frequency, zeros flattened
     near, delta = near.ravel(), delta.ravel()
-    delta, gaps = _polish_offsets(u, rho, zero_f, near, delta)
+    delta, gaps = _polish_offsets(u, diffs, zero_f, near, delta)
     # the pole nearest the converged zero, from the accurate differences
     dist = np.abs(delta[:, None] - gaps)
     dist[np.arange(near.size), near] = np.abs(delta)  # the pole n itself
@@ -124,22 +156,21 @@ def secular_offsets(kappa: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.
         other = np.argmin(dist[moved], axis=1)
         start = delta[moved] - gaps[moved, other]
         near[moved] = other
-        delta[moved], _ = _polish_offsets(u, rho, zero_f[moved], other, start)
+        delta[moved], _ = _polish_offsets(u, diffs, zero_f[moved], other, start)
     return near.reshape(nf, nj), delta.reshape(nf, nj)
 
 
-def _polish_offsets(u, rho, zero_f, near, delta):
+def _polish_offsets(u, diffs, zero_f, near, delta):
     """Newton steps of :func:`secular_offsets` on the zeros ``delta`` (m,) next to the
-    poles ``near`` (m,) of the frequencies ``zero_f`` (m,); ``u``, ``rho`` (nf, J).
-    Returns the offsets and the poles' differences ``p_i - p_n`` (m, J) (1 at ``n``)."""
+    poles ``near`` (m,) of the frequencies ``zero_f`` (m,); ``u`` (nf, J), ``diffs``
+    (nf, J, J) the poles' differences ``p_i - p_n`` as ``[f, n, i]``. Returns the
+    offsets and the differences from each zero's pole (m, J) (1 at ``n``)."""
     m = near.size
     rows = np.arange(m)
-    rho_z, others = rho[zero_f], u[zero_f]  # (m, J) copies
-    rho_n = rho_z[rows, near][:, None]
+    gaps = diffs[zero_f, near]  # (m, J) copies; 1 at the pole n itself
+    others = u[zero_f]
     u_n = others[rows, near]
-    gaps = (rho_z - rho_n) * (1.0 - 1.0 / (rho_z * rho_n))
-    gaps[rows, near] = 1.0  # the pole n itself: its term is taken out of psi
-    others[rows, near] = 0.0
+    others[rows, near] = 0.0  # the pole n's term taken out of psi
 
     def newton(sel, at):
         """|g| at ``at`` and the Newton step there, for the zeros ``sel`` (None: all)."""
