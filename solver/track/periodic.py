@@ -78,8 +78,8 @@ def secular_zeros(kappa: np.ndarray, rho: np.ndarray) -> np.ndarray:
 
 
 #: Newton steps at most per zero of the secular equation (each zero stops at round-off:
-#: 2-4 steps from the eigenvalues or first-order offsets, halvings of rejected steps
-#: included)
+#: most after 2-3 steps from the eigenvalues or first-order offsets, the slowest of
+#: 30000 after 9; halvings of rejected steps included)
 SECULAR_STEPS = 60
 #: a kernel term is deflated from the eigenvalue problem (its zero started at the
 #: first-order offset ``u_j / psi_j(p_j)`` instead) where that offset is below this
