@@ -226,10 +226,14 @@ def pytest_configure(config) -> None:
     ground, the NORM table's nodes)
     while the workers start and collect, instead of every worker and service
     process compiling them at its first run on a fresh checkout. Nothing waits for it: a
-    process that needs a kernel before it is cached compiles it itself, as without it."""
+    process that needs a kernel before it is cached compiles it itself, as without it.
+    ``RAILVIB_TEST_NUMBA_WARM=0``: no warm-up (a pytest run inside a test, whose tests
+    call no kernel: ``tests/test_suite_isolation.py``)."""
     if getattr(config, "workerinput", None) is not None or not getattr(
         config.option, "numprocesses", None
     ):
+        return
+    if os.environ.get("RAILVIB_TEST_NUMBA_WARM") == "0":
         return
     import subprocess
     import sys

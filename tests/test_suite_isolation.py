@@ -23,9 +23,19 @@ def test_b():
 """
 
 
+#: plugins the probe's tests do not use, left out of its three processes (controller and
+#: two workers): outside the project's configuration (``--rootdir`` is the probe's folder)
+#: the schemathesis plugin is loaded too, and with hypothesis's ~1 s of CPU each (the
+#: probe 5.2-5.5 s of CPU, 1.5-1.9 s without them, load ~2)
+UNUSED_PLUGINS = ("schemathesis", "hypothesispytest", "anyio")
+
+
 def _data_dirs(tmp_path, env: dict[str, str]) -> dict[str, str]:
     probe = tmp_path / "test_probe.py"
     probe.write_text(PROBE)
+    # its controller starts no numba warm-up (tests/conftest.py: it would compile, or
+    # check its stamp, beside the suite's own warm-up; no probe test calls a kernel)
+    env = env | {"RAILVIB_TEST_NUMBA_WARM": "0"}
     run = subprocess.run(
         [
             sys.executable,
@@ -37,6 +47,7 @@ def _data_dirs(tmp_path, env: dict[str, str]) -> dict[str, str]:
             "tests.conftest",
             "-p",
             "no:cacheprovider",
+            *(f"-pno:{name}" for name in UNUSED_PLUGINS),
             "-rA",
             "-q",
             "--rootdir",
