@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import io
 from datetime import datetime
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 from sqlalchemy import delete, func, literal, select, tuple_, update
 from sqlalchemy.orm import Session
 
 from app.db import Job, SeriesRow, utcnow
+
+if TYPE_CHECKING:  # numpy is imported where arrays are packed or unpacked: railvib beat
+    # (the sweep) reads rows only and so does without it (~0.1 s of CPU at each start)
+    import numpy as np
 
 
 class JobNotFound(LookupError):
@@ -28,6 +31,8 @@ class SeriesNotFound(LookupError):
 
 
 def pack_arrays(values: np.ndarray, axes: list[np.ndarray]) -> bytes:
+    import numpy as np
+
     buf = io.BytesIO()
     arrays = {"values": values} | {f"axis{i}": a for i, a in enumerate(axes)}
     np.savez_compressed(buf, allow_pickle=False, **arrays)
@@ -35,6 +40,8 @@ def pack_arrays(values: np.ndarray, axes: list[np.ndarray]) -> bytes:
 
 
 def unpack_arrays(data: bytes) -> tuple[np.ndarray, list[np.ndarray]]:
+    import numpy as np
+
     with np.load(io.BytesIO(data), allow_pickle=False) as z:
         values = z["values"]
         axes = [z[f"axis{i}"] for i in range(len(z.files) - 1)]
