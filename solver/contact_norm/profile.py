@@ -12,7 +12,6 @@ linearly; outside the measured range the end values are held.
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 
 from solver.errors import ModelInputError
 
@@ -54,6 +53,11 @@ def measured_psd(component, wavenumber: np.ndarray) -> np.ndarray:
     Zero outside the wavenumbers the profile resolves (its segment length to its
     Nyquist wavenumber).
     """
+    # here, not at the module's import: every NORM run imports this module (setup reads
+    # uniform_lines), few estimate a PSD, and scipy.signal brings scipy.stats and
+    # scipy.spatial along (~0.5 s of CPU)
+    import scipy.signal
+
     _, x0, dx, h = uniform_lines(component)
     line = h.mean(axis=0)
     seg = min(PSD_SEGMENT, line.size)
