@@ -251,7 +251,7 @@ def cmd_submit(args: argparse.Namespace) -> int:
     import httpx
 
     from app.profile_files import inline_profile_files
-    from app.schema import ScenarioError, parse_json
+    from app.scenario_json import ScenarioError, parse_json
 
     try:
         body = Path(args.scenario).read_bytes()

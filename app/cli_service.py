@@ -204,7 +204,7 @@ def keyless_check(host: str) -> tuple[bool, str | None]:
 
 
 def _read_body(path: str) -> tuple[bytes | None, int]:
-    from app.schema import parse_json
+    from app.scenario_json import parse_json
 
     try:
         body = Path(path).read_bytes()

@@ -4,6 +4,8 @@
 "file": ...}`` roughness component of a scenario document by the profile inline, the
 path taken relative to ``base`` (the scenario file's folder). A file that cannot be
 used is a :class:`app.schema.ScenarioError` naming the field and the file's line.
+Imported by ``railvib submit``, which has no need of the schema: its limits are read
+where a file is parsed.
 """
 
 from __future__ import annotations
@@ -14,8 +16,6 @@ import io
 import math
 from pathlib import Path
 from typing import Any
-
-from app.profile_schema import MAX_LINES, MAX_PROFILE_POINTS
 
 #: largest profile file read [bytes]
 MAX_FILE_BYTES = 64 * 1024 * 1024
@@ -44,6 +44,8 @@ def parse_profile_csv(text: str) -> dict[str, Any]:
 
     Rows are checked as read: finite numbers, one height per line, increasing positions.
     """
+    from app.profile_schema import MAX_LINES, MAX_PROFILE_POINTS
+
     rows = [
         (n, r) for n, r in enumerate(csv.reader(io.StringIO(text)), 1) if any(c.strip() for c in r)
     ]
@@ -86,7 +88,7 @@ def parse_profile_csv(text: str) -> dict[str, Any]:
 
 def inline_profile_files(doc: Any, base: Path) -> Any:
     """``doc`` with its profile files read and inlined (a copy if anything changed)."""
-    from app.schema import ScenarioError
+    from app.scenario_json import ScenarioError
 
     try:
         comps = doc["excitation"]["roughness"]

@@ -26,7 +26,6 @@ pydantic's union tags (:func:`error_path`, :func:`error_message`).
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from pathlib import Path
@@ -37,6 +36,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 import solver.scenario as sv
 from app.assessment_schema import Assessment, Criterion
 from app.profile_schema import MeasuredProfileRoughness, NormSettings, check_norm_contact
+from app.scenario_json import ScenarioError as ScenarioError  # re-exported: defined apart
+from app.scenario_json import parse_json as parse_json  # for the commands without a schema
 from app.schema_base import LossFactor, Position, Strict, given
 from app.track_schema import SUBSTRUCTURE_KINDS, Track, _substructure_kind
 from app.train_schema import Train
@@ -581,14 +582,6 @@ def _tags(union: Any, tag: str) -> dict[str, type[BaseModel]]:
     return {get_args(cls.model_fields[tag].annotation)[0]: cls for cls in members}
 
 
-class ScenarioError(ValueError):
-    """A scenario document that does not validate; ``errors`` are (path, message) pairs."""
-
-    def __init__(self, errors: list[tuple[str, str]]):
-        self.errors = errors
-        super().__init__("; ".join(f"{p}: {m}" for p, m in errors))
-
-
 #: the tagged unions of the schema: the field, its discriminator and its classes by tag
 #: (pydantic puts the tag in an error's location: ``track.ballasted.pad``)
 UNIONS: dict[str, tuple[str, dict[str, type[BaseModel]]]] = {
@@ -662,15 +655,6 @@ def _member_message(union: str, model: str, name: str, kind: str, error: Any) ->
         if others:
             return f"{name} {value!r} is for {tag} {', '.join(others)}, not {model}"
     return None
-
-
-def _reject_constants(token: str) -> Any:
-    raise ValueError(f"{token} is not a number")
-
-
-def parse_json(text: str | bytes) -> Any:
-    """JSON without the NaN/Infinity extensions (they are not JSON)."""
-    return json.loads(text, parse_constant=_reject_constants)
 
 
 def validate(doc: Any) -> Scenario:
