@@ -104,7 +104,9 @@ def _build(state, n_pos, nodes, d_max, n):
     forces = np.empty(n)
     failures = 0
     for j in range(n_pos):
-        step_gap(state, 0, j, h)
+        # wheel 0 as an int64, not the literal 0: the literal types step_gap apart from
+        # the loop's and setup's int64 (one more specialisation, 0.5-1 s of CPU cold)
+        step_gap(state, np.int64(0), j, h)
         dmin[j] = h.min()
         for k in range(1, nodes):
             f, _, fail = coupled_solve(a, h, act[k], where[k], inv[k], counts[k],
