@@ -97,11 +97,25 @@ def band_power(frequency: np.ndarray, psd: np.ndarray, index: np.ndarray) -> np.
     lo_bin = frequency - df / 2
     hi_bin = frequency + df / 2
     lo, hi = band_edges(exact_centre(index))
-    overlap = np.clip(
-        np.minimum(hi_bin[None, :], hi[:, None]) - np.maximum(lo_bin[None, :], lo[:, None]),
-        0.0,
-        None,
-    )  # (nbands, nf) [Hz]
+    if frequency.size > 1 and bool(np.all(hi_bin[1:] > hi_bin[:-1])):
+        # ascending lines: each band's overlaps formed over the lines that can meet it
+        # (a line more either side), zero elsewhere, as the clip gives there; the same
+        # values as the (nbands, nf) broadcast below, without its four temporaries of
+        # nbands * nf (100000 lines x 34 bands: 0.07 -> 0.01 s)
+        overlap = np.zeros((lo.size, frequency.size))
+        starts = np.maximum(np.searchsorted(hi_bin, lo, side="left") - 1, 0)
+        stops = np.minimum(np.searchsorted(lo_bin, hi, side="right") + 1, frequency.size)
+        for b, (a, e) in enumerate(zip(starts.tolist(), stops.tolist(), strict=True)):
+            if e > a:
+                overlap[b, a:e] = np.clip(
+                    np.minimum(hi_bin[a:e], hi[b]) - np.maximum(lo_bin[a:e], lo[b]), 0.0, None
+                )
+    else:
+        overlap = np.clip(
+            np.minimum(hi_bin[None, :], hi[:, None]) - np.maximum(lo_bin[None, :], lo[:, None]),
+            0.0,
+            None,
+        )  # (nbands, nf) [Hz]
     return psd @ overlap.T
 
 

@@ -137,6 +137,32 @@ def test_band_power_of_psd_integrates_exactly():
     np.testing.assert_allclose(power, 3.0 * (hi - lo), rtol=1e-10)
 
 
+def test_band_power_overlaps_are_the_full_grids_bitwise():
+    """band_power forms each band's bin overlaps only over the lines that can meet it: the
+    same matrix as the clipped (bands, lines) broadcast it replaced, hence the same power
+    bit for bit, on grids whose edges fall inside, outside and between the bands (a band
+    narrower than a line, bands beyond the grid, one line, several PSD rows)."""
+    rng = np.random.default_rng(7)
+    for f, index in (
+        (np.fft.rfftfreq(20000, 1.0 / 50000.0)[1:], np.arange(-30, 14)),  # a run's grid
+        (np.arange(0.0, 500.0, 0.1), np.arange(-40, -2)),  # bands below the grid's start
+        (np.linspace(3.3, 7.1, 4), np.arange(-25, -20)),  # bands narrower than a line
+        (np.array([50.0]), np.arange(-14, -11)),  # one line (df = 1 Hz)
+    ):
+        psd = rng.random((3, f.size))
+        df = f[1] - f[0] if f.size > 1 else 1.0
+        lo, hi = bands.band_edges(bands.exact_centre(index))
+        full = np.clip(
+            np.minimum((f + df / 2)[None, :], hi[:, None])
+            - np.maximum((f - df / 2)[None, :], lo[:, None]),
+            0.0,
+            None,
+        )
+        for rows in (psd, psd[0]):
+            got = bands.band_power(f, rows, index)
+            assert np.array_equal(got, rows @ full.T)
+
+
 def test_transfer_band_average():
     """Band-energy average of |H|^2 for H = c constant is c^2; for |H|^2 = f (a ramp)
     it is the band's arithmetic mid frequency (f_lo + f_hi) / 2 (closed form). The
