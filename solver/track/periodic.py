@@ -458,9 +458,16 @@ def _vectorised_sums(amp, mu, log_lam, a1, b1, a2, b2, c_right, c_left, spacing,
             p = np.floor(xs / spacing)
             xi = xs - p * spacing
             big_p = np.abs(p)
-            lam_p = np.exp(log_lam[:, :, None] * big_p)  # (nf, J, nb)
             m = mu[:, :, None]
-            rho_p = np.exp(-m * (spacing * big_p))  # (nf, Jr, nb)
+            # the bay's powers once per distinct |p| in the block (points of one bay
+            # share them; the same exponentials, gathered)
+            bays, at = np.unique(big_p, return_inverse=True)
+            if bays.size < big_p.size:
+                lam_p = np.exp(log_lam[:, :, None] * bays)[:, :, at]  # (nf, J, nb)
+                rho_p = np.exp(-m * (spacing * bays))[:, :, at]  # (nf, Jr, nb)
+            else:
+                lam_p = np.exp(log_lam[:, :, None] * big_p)
+                rho_p = np.exp(-m * (spacing * big_p))
             u = np.exp(-m * xi)
             v = np.exp(-m * (spacing - xi))
             near_r = a1[:, q] @ lam_p - rho_p * c_right[:, q, :, None]
