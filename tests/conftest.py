@@ -225,8 +225,10 @@ def pytest_configure(config) -> None:
     tunnel's ring modes and half-space correction; not the strip sums of the slab on
     ground, the NORM table's nodes)
     while the workers start and collect, instead of every worker and service
-    process compiling them at its first run on a fresh checkout. Nothing waits for it: a
-    process that needs a kernel before it is cached compiles it itself, as without it.
+    process compiling them at its first run on a fresh checkout. Nothing waits for it to
+    end: a process that needs a kernel the warm-up is compiling waits for that compile
+    and loads it (``solver.compile_lock``); one that needs a kernel not cached yet
+    compiles it, the others that need it meanwhile waiting in turn.
     ``RAILVIB_TEST_NUMBA_WARM=0``: no warm-up (a pytest run inside a test, whose tests
     call no kernel: ``tests/test_suite_isolation.py``)."""
     if getattr(config, "workerinput", None) is not None or not getattr(

@@ -1,11 +1,12 @@
 """Compile the solver's numba kernels into the cache once, before the test processes
 need them (``tests/conftest.py`` starts this in the background in the xdist controller).
 
-On a fresh checkout every process that first calls a ``cache=True`` kernel compiles it
-(numba does not wait for another process's compile): the time-domain loop alone cost
-~15 s of CPU per process (17.4 s for the first short run in a process against 2.8 s with
-the cache written), and the suite's two test processes and its services' workers each
-paid it. Here tiny runs of every shared scenario, of the NORM contact and of a tunnel
+On a fresh checkout the first process that calls a ``cache=True`` kernel compiles it
+(``solver.compile_lock`` makes the others that need it meanwhile wait and load it; numba
+alone does not): the time-domain loop alone cost ~15 s of CPU (17.4 s for the first
+short run in a process against 2.8 s with the cache written), and before the lock the
+suite's two test processes and its services' workers could each pay it. Here tiny
+runs of every shared scenario, of the NORM contact and of a tunnel
 compile the kernels they use (the same argument types, so the cached specialisations
 are the ones the tests load), with the periodic track's lattice sums forced onto their
 compiled loop and a layered ground's kernel beside (which the full runs and the tests

@@ -31,6 +31,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from solver import compile_lock
+
 #: bordering/downdating updates of the inverse before it is recomputed directly
 REFRESH_UPDATES = 5000
 #: most active-set corrections per step before the step is counted as a failure
@@ -212,6 +214,7 @@ def _products(inv, act, m, h, w1, w2, hs):
         w1[r], w2[r] = acc1, acc2
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True, fastmath=_FAST)
 def coupled_solve(a, h, act, where, inv, counts, target, c, force_out):
     """Solve (1) with the active set for gap ``h`` (n,); returns ``(F, delta, fail)``.
@@ -296,6 +299,7 @@ def _solve(a, h, act, where, inv, counts, target, c, force_out, work):
     return big_f, delta, 1
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def step_gap(state, i, n, h):
     """Gap [m] of wheel ``i`` at step ``n``: profile minus the lines' roughness."""

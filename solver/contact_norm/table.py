@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from solver import compile_lock
 from solver.contact_norm.stepping import coupled_solve, make_state, step_gap
 
 #: approach nodes per table position (the first, Delta = 0, carries no force)
@@ -92,6 +93,7 @@ def build_table(
     return ContactTable(float(positions[0]), dx, dmin, max_approach, q, edge, int(failures))
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def _build(state, n_pos, nodes, d_max, n):
     """Fill the table: one warm-started active set per approach node (module docstring)."""
@@ -143,6 +145,7 @@ def _node_force(dmin, d_max, q, j, delta):
     return qq**1.5 if qq > 0.0 else 0.0
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def _table_force(x0, dx, dmin, d_max, q, x, delta):
     """Force at position ``x``: the two nearest table positions, linearly."""
@@ -161,6 +164,7 @@ def _table_force(x0, dx, dmin, d_max, q, x, delta):
     return f0 * (1.0 - t) + _node_force(dmin, d_max, q, j + 1, delta) * t
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def _table_coupled(x0, dx, dmin, d_max, q, x, target, c):
     """Root of ``F - F_tab(x, target - c F)`` on ``[0, F_tab(x, target)]``; ``(F, beyond)``

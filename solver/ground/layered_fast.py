@@ -16,6 +16,7 @@ import cmath
 import numba
 import numpy as np
 
+from solver import compile_lock
 from solver.ground.media import ComplexMedium
 from solver.ground.small_solve import _solve_one
 
@@ -30,6 +31,7 @@ def _wave(j, k, a, b):  # pragma: no cover - compiled
     return sign * b, -sign * b, -ik
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def _stack_flexibility(mu, lam, kp, ks, h, k, dof):  # pragma: no cover - compiled
     """Vertical displacement at interface ``dof`` per unit vertical surface traction,

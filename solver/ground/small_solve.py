@@ -11,7 +11,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from solver import compile_lock
 
+
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def _solve_stack(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     nb, n, m = b.shape

@@ -25,6 +25,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from solver import compile_lock
+
 
 class FftPlan(NamedTuple):
     """Tables of the real FFT of length ``2 n``: the bit-reversal permutation ``rev``
@@ -158,6 +160,7 @@ def _stage(re, im, wr, wi, h):
             ia[k] += ti
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def rfft_padded(x, plan, out_re, out_im, work_re, work_im):
     """``out_re + i out_im = rfft([x, zeros(n)])`` (n + 1 bins) for real ``x`` (n,).
@@ -189,6 +192,7 @@ def rfft_padded(x, plan, out_re, out_im, work_re, work_im):
         out_im[k] = ei + w_re[k] * oi + w_im[k] * orr
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def irfft_second_half(spec_re, spec_im, plan, out, work_re, work_im):
     """``out[:m] = irfft(spec_re + i spec_im, 2 n)[n : n + m]`` for ``n + 1`` bins,

@@ -36,6 +36,7 @@ import numpy as np
 from numba.core import types
 from numba.extending import overload
 
+from solver import compile_lock
 from solver.contact_norm.stepping import norm_contact
 from solver.time_domain.block_fft import FftPlan, fft_plan, irfft_second_half, rfft_padded
 
@@ -384,6 +385,7 @@ def _push_four_steps(out, taps_ij, u1, u2, p1, p2, g0, n, last):  # pragma: no c
         )
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def run_steps(block: Block, kernels: Kernels, excitation: Excitation, vehicle: VehicleSteps,
               law: ContactLaw, state: State) -> int:  # fmt: skip
@@ -530,6 +532,7 @@ def default_block(n_taps: int, n_phases: int) -> int:
     return int(min(max(b, 64), 2048, max(64, 2 ** int(np.ceil(np.log2(n_taps))))))
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def history_spectrum(spec, ring, c, out):
     """``out[i] = sum_(j, p, q) spec[i, j, p, q] ring[j, p, (c - q) mod J]`` (complex).
@@ -593,6 +596,7 @@ def delay_line_sum(delay: Delay, c: int) -> None:
                         acc_im[f] += sr[f] * ri[f] + si[f] * rr[f]
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def run_blocks(c_first, c_last, n_steps, delay: Delay, hist, u_block, ahead, kernels: Kernels,
                excitation: Excitation, vehicle: VehicleSteps, law: ContactLaw,

@@ -445,7 +445,9 @@ def _compiled_sums():
     if _COMPILED is None:
         import numba
 
-        _COMPILED = numba.njit(cache=True, nogil=True)(_lattice_sums)
+        from solver import compile_lock
+
+        _COMPILED = compile_lock.locked(numba.njit(cache=True, nogil=True)(_lattice_sums))
     return _COMPILED
 
 

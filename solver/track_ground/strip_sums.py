@@ -23,6 +23,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from solver import compile_lock
+
 
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def _segments(k_tab, kn_tab):  # pragma: no cover - compiled
@@ -97,6 +99,7 @@ def _start(k_tab, q2):  # pragma: no cover - compiled
     return min(lo + 1, k_tab.size - 2)
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def common_sums(kx2, ky, weight, k_tab, kn_tab, c_static, kap2):  # pragma: no cover
     """``sum_j R(kx_i^2 + ky_j^2) weight[j, m]``, (nkx, ny) complex.
@@ -140,6 +143,7 @@ def common_sums(kx2, ky, weight, k_tab, kn_tab, c_static, kap2):  # pragma: no c
     return out
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def row_sums(kx2, ky, weight, y, k_tab, kn_tab, c_static, kap2):  # pragma: no cover
     """As :func:`common_sums` with ky nodes and weights of their own per kx row:

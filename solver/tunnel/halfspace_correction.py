@@ -40,6 +40,7 @@ import numba
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from solver import compile_lock
 from solver.ground import small_solve
 from solver.ground.layered import halfspace_stiffness, layer_stiffness, split_at_depth
 from solver.ground.media import ComplexMedium
@@ -48,6 +49,7 @@ from solver.tunnel.cavity import kve_orders, radial_wavenumbers
 from solver.tunnel.wavenumber import Quadrature, panel_quadrature
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def _plane_wave_sums(amp, u_minus, u_plus, inv_ratio):  # pragma: no cover - compiled
     """``sum_n a_n u^n / kve_n`` for ``u_minus`` and ``u_plus``, each (k, nxi, nky).
@@ -97,6 +99,7 @@ def _series_pair(c, nn, um, up):  # pragma: no cover - compiled
     return sm, sp
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def _incident_grid(
     xi, ky, alpha, beta, ratio_p, ratio_s, amp, kve0_p, kve0_s, r_o, z_h, k_s2
@@ -217,6 +220,7 @@ def _stiffness_from_waves(d, t, n):  # pragma: no cover - compiled
     return k
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def _stack_kernel(k_nodes, mu, lam, kp, ks, h):  # pragma: no cover - compiled
     """:func:`_stack_solution` for omega > 0, compiled per wavenumber: the media

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from solver import compile_lock
 from solver.damping import modulus_factor
 from solver.ground.media import ComplexMedium
 from solver.tunnel.cavity import (
@@ -100,6 +101,7 @@ def _cavity_matrices(
         t[2, j] = mu * (ix * u[0, j] + dux[j])
 
 
+@compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def _modes_kernel(
     xi, alpha, beta, tab_a, tab_b, mu, lam, k_p2, r, ratio, coeff, mass, shell, load
