@@ -51,10 +51,12 @@ PARTS = [
     ("metrics", "solver.chain", "_metrics", 1),
     ("result document", "app.documents", "document_from_result", 0),
     ("result JSON", "app.cli", "result_json", 0),
-    # numba's first compiled call in the process loads its typing and target registries
-    # (~0.35 s; the cached machine code of each function then ~0.05 s): inside the parts
-    # above that make the calls (the moving kernels' lattice sums, the loop)
-    ("numba dispatches (cache loads)", "numba.core.dispatcher", "Dispatcher._compile_for_args", 0),
+    # the kernels' first calls in the process (solver.compile_lock: their cached machine
+    # code loaded, ~0.02-0.06 s each; before compile_lock.load_cached numba's first load
+    # refreshed its typing and target registries, ~0.25 s more): inside the parts above
+    # that make the calls (the moving kernels' lattice sums, the loop). compile_lock's
+    # kernels take their first call there, not in numba's Dispatcher._compile_for_args
+    ("numba dispatches (cache loads)", "solver.compile_lock", "compile_once", 0),
 ]
 
 

@@ -14,6 +14,13 @@ finds no cache entry and compiles.
 The lock is held for the compile only, never while the kernel runs. Where ``fcntl`` is
 missing, the kernel is not cached, numba's JIT is disabled or the cache folder cannot be
 written, :func:`compile_once` does nothing and the call compiles as it always did.
+
+A specialisation already in the cache is loaded without the lock and without numba's
+registry refresh (:func:`load_cached`): numba's ``Cache.load_overload`` refreshes the
+target and typing contexts first (imports and installs every typing and lowering
+registry, ~0.25 s of CPU once per process), which a compile needs (numba's
+``compile_extra`` refreshes them itself) but rebuilding cached machine code does not;
+that needs numba's runtime (NRT) initialised, which is done here.
 """
 
 from __future__ import annotations
@@ -53,16 +60,53 @@ def compile_once(dispatcher: Any, *args: Any) -> None:
         signature = tuple(dispatcher.typeof_pyval(a) for a in args)
     except Exception:  # a value numba cannot type: the call raises its own error
         return
-    if signature in overloads:
+    if signature in overloads or load_cached(dispatcher, signature):
         return
     path = _lock_path(dispatcher, signature)
     if path is None:
         return
     with _locked(path):
+        if load_cached(dispatcher, signature):  # written meanwhile by the lock's holder
+            return
         try:
             dispatcher.compile(signature)
         except Exception:  # the call reports it (and types literal arguments itself)
             pass
+
+
+def load_cached(dispatcher: Any, signature: tuple) -> bool:
+    """Whether the specialisation of ``dispatcher`` (a ``cache=True`` numba kernel) for
+    ``signature`` (a tuple of numba types) was found in numba's on-disk cache and added
+    to the dispatcher, as a cache hit of numba's ``Dispatcher.compile`` does, without the
+    registry refresh of numba's ``Cache.load_overload`` (the module's docstring): the
+    runtime initialised, the cached library rebuilt, the function inserted into the
+    target context and the overload added. False (nothing done) when it is not cached,
+    the kernel has no disk cache, or numba's internals are not as expected (numba
+    0.6x): the caller then compiles, or loads with the refresh, as numba does."""
+    try:
+        from numba.core.compiler_lock import global_compiler_lock
+        from numba.core.runtime import rtsys
+
+        cache = dispatcher._cache
+        load = cache._load_overload  # numba's NullCache (cache=False) has none
+        guard = cache._guard_against_spurious_io_errors
+        targetctx = dispatcher.targetctx
+        hits = dispatcher._cache_hits
+    except (ImportError, AttributeError):
+        return False
+    with global_compiler_lock:
+        if signature in dispatcher.overloads:
+            return True
+        rtsys.initialize(targetctx)  # what the compiled code allocates arrays with
+        with guard():
+            cres = load(signature, targetctx)
+        if cres is None:
+            return False
+        if not cres.objectmode:
+            targetctx.insert_user_function(cres.entry_point, cres.fndesc, [cres.library])
+        dispatcher.add_overload(cres)
+        hits[signature] += 1
+    return True
 
 
 def locked(dispatcher: Any) -> Any:

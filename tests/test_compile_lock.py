@@ -7,7 +7,10 @@ cache (their own folder). The first holds the lock and stops at the start of its
 (neither has finished 0.5 s later, while a compile of this kernel takes ~0.1 s). The
 holder is then SIGKILLed: the operating system frees its lock, one of the two compiles,
 the other loads what that one wrote (numba's cache hit, no compile event): one compile,
-not two. Without the lock both compile (``[(1, 0), (1, 0)]``: checked by making
+not two. The loader does so without numba's registry refresh
+(:func:`~solver.compile_lock.load_cached`; the refresh counted), and the kernel's array
+of numba's runtime works there (a crash without the runtime initialised). Without the
+lock both compile (``[(1, 0), (1, 0)]``: checked by making
 :func:`~solver.compile_lock.compile_once` return at once).
 """
 
@@ -25,6 +28,7 @@ from tests.conftest import ROOT
 
 KERNEL = """
 import numba
+import numpy as np
 
 from solver.compile_lock import locked
 
@@ -32,9 +36,12 @@ from solver.compile_lock import locked
 @locked
 @numba.njit(cache=True)
 def scaled_sum(x):
+    weights = np.empty(x.size)  # an array of numba's runtime (NRT)
+    for i in range(x.size):
+        weights[i] = i + 1
     total = 0.0
     for i in range(x.size):
-        total += (i + 1) * x[i]
+        total += weights[i] * x[i]
     return total
 """
 
@@ -44,12 +51,22 @@ import sys
 import time
 
 import numpy as np
-from numba.core import event
+from numba.core import base, event
 
 import kernel
 
 hold = sys.argv[1] == "hold"
 compiles = []
+refreshes = []
+refresh = base.BaseContext.refresh
+
+
+def counted_refresh(self):
+    refreshes.append(1)
+    refresh(self)
+
+
+base.BaseContext.refresh = counted_refresh
 
 
 class Listener(event.Listener):
@@ -69,7 +86,8 @@ x = np.arange(4.0)
 print("ready", flush=True)
 value = kernel.scaled_sum(x)
 hits = sum(kernel.scaled_sum.stats.cache_hits.values())
-print(json.dumps({"compiles": len(compiles), "hits": hits, "value": value}), flush=True)
+out = {"compiles": len(compiles), "hits": hits, "value": value, "refreshed": bool(refreshes)}
+print(json.dumps(out), flush=True)
 """
 
 
@@ -112,6 +130,9 @@ def test_one_compile_and_a_killed_holder_blocks_nobody(tmp_path):
     # 1*0 + 2*1 + 3*2 + 4*3 = 20, exactly, in both
     assert [out["value"] for out in outs] == [20.0, 20.0]
     assert sorted((out["compiles"], out["hits"]) for out in outs) == [(0, 1), (1, 0)]
+    # the one that loads does so without numba's registry refresh (compile_lock's
+    # load_cached), the one that compiles refreshes (numba's compile needs it)
+    assert sorted((out["compiles"], out["refreshed"]) for out in outs) == [(0, False), (1, True)]
 
 
 def test_no_lock_without_fcntl_or_a_writable_folder(monkeypatch):
