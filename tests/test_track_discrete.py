@@ -477,3 +477,19 @@ def test_bay_amplitudes_are_the_amplitudes_on_the_bay_grid(track):
         assert g.shape == w.shape
         scale = np.abs(w).max(axis=(1, 2), keepdims=True)
         assert np.max(np.abs(g - w) / scale) < 1e-12
+
+
+@pytest.mark.parametrize("track", [BALLASTED, SLAB], ids=["ballasted", "slab"])
+def test_bay_amplitudes_by_phase_are_bay_amplitudes_bitwise(track):
+    """Lattice.bay_amplitudes_by_phase (the seat forces' layout, made a chunk of
+    frequencies at a time) is Lattice.bay_amplitudes transposed to (phase, wave,
+    frequency), bit for bit, with chunks that do and do not divide the grid (300
+    frequencies: 7 chunks of 45 and one of 30; one chunk of all)."""
+    t = build_track(track)
+    lat = t.lattice(np.geomspace(1.0, 25e3, 300))
+    want = [np.ascontiguousarray(r.transpose(2, 1, 0)) for r in lat.bay_amplitudes(32)]
+    for chunk in (45, 300):
+        got = lat.bay_amplitudes_by_phase(32, chunk)
+        for g, w in zip(got, want, strict=True):
+            assert g.flags.c_contiguous
+            assert np.array_equal(g.view(np.uint64), w.view(np.uint64))

@@ -307,18 +307,45 @@ class Lattice:
         last bit; the inverses' products), the values of :meth:`amplitudes`.
         Returns two (nf, J, n) arrays [-].
         """
-        nr = self.n_rail
         k = (self.spacing / n) * np.arange(n + 1)
         table = np.exp(-self.rail.decay[:, :, None] * k[None, None, :])  # (nf, Jr, n + 1)
         e_plus, e_minus = table[:, :, n:0:-1], table[:, :, :n]
+        p, q = self._bay_operators()
+        return p @ e_plus + q @ e_minus, q @ e_plus + p @ e_minus
+
+    def bay_amplitudes_by_phase(self, n: int, chunk: int = 256) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`bay_amplitudes` as two C-contiguous (n, J, nf) arrays (phase, wave,
+        frequency: the layout :func:`solver.track.seat_forces.seat_force_blocks` sums
+        over the phases in), bit for bit its values (the same operations on each
+        frequency), ``chunk`` frequencies at a time: the table of exponentials, the
+        products and their transposes of a chunk stay in cache, instead of five
+        (nf, J, n) temporaries and the copy of each transposed result (32 phases on a
+        2^15-sample block: 16 MB each)."""
+        k = (self.spacing / n) * np.arange(n + 1)
+        p, q = self._bay_operators()
+        nf, nj = p.shape[:2]
+        out_plus = np.empty((n, nj, nf), complex)
+        out_minus = np.empty((n, nj, nf), complex)
+        decay = self.rail.decay
+        for f0 in range(0, nf, chunk):
+            rows = slice(f0, f0 + chunk)
+            table = np.exp(-decay[rows, :, None] * k[None, None, :])  # (chunk, Jr, n + 1)
+            e_plus, e_minus = table[:, :, n:0:-1], table[:, :, :n]
+            out_plus[:, :, rows] = (p[rows] @ e_plus + q[rows] @ e_minus).transpose(2, 1, 0)
+            out_minus[:, :, rows] = (q[rows] @ e_plus + p[rows] @ e_minus).transpose(2, 1, 0)
+        return out_plus, out_minus
+
+    def _bay_operators(self) -> tuple[np.ndarray, np.ndarray]:
+        """``P = (A^-1 - B^-1) / 2`` and ``Q = (A^-1 + B^-1) / 2``, the rail's columns
+        (nf, J, Jr) of :meth:`bay_amplitudes`."""
+        nr = self.n_rail
         sum_matrix, diff_matrix, scale = self._system()
         inv_sum = np.linalg.inv(sum_matrix)[:, :, :nr]  # (nf, J, Jr)
         inv_diff = np.linalg.inv(diff_matrix)[:, :, :nr]
         if scale is not None:  # (S A)^-1 S = A^-1, S the rows' scales
             inv_sum = inv_sum * scale[:, None, :nr]
             inv_diff = inv_diff * scale[:, None, :nr]
-        p, q = 0.5 * (inv_sum - inv_diff), 0.5 * (inv_sum + inv_diff)
-        return p @ e_plus + q @ e_minus, q @ e_plus + p @ e_minus
+        return 0.5 * (inv_sum - inv_diff), 0.5 * (inv_sum + inv_diff)
 
     def _amplitudes(self, rail_plus: np.ndarray, rail_minus: np.ndarray):
         """(3) solved for the loads whose rail terms of ``e+``, ``e-`` are ``rail_plus``,

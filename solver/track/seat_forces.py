@@ -398,9 +398,9 @@ def _block_transfers(track: DiscreteTrack, m_fft: int, dt: float, grid_per_bay: 
     lat = track.lattice(freq[1:])
     # the Floquet amplitudes as (phases, J, nfd) and the multipliers as (J, nfd): each
     # bay's contraction over the phases then runs along contiguous frequencies (three
-    # times faster than over the (nfd, J, phases) layout)
-    coefs = [np.ascontiguousarray(r.transpose(2, 1, 0))
-             for r in lat.bay_amplitudes(grid_per_bay)]  # fmt: skip
+    # times faster than over the (nfd, J, phases) layout); made in that layout, a chunk
+    # of frequencies at a time (bay_amplitudes' values)
+    coefs = list(lat.bay_amplitudes_by_phase(grid_per_bay))
     lam = np.ascontiguousarray(lat.lam.T)
     local = is_local(track)
     if local:
