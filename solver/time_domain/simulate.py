@@ -225,11 +225,23 @@ def causal_kernels(
     viscous = offsets.size > 1 and not hysteretic_receptance(track, positions[:1], freq, dt)
     local = LOCAL_TOLERANCE if causal or viscous else None
     args = (track, scenario, positions, dt, offsets.size**2 * positions.size)
-    fit, n_taps, tail = _pole_fit(*args, leads, local, contact_compliance)
-    point = fit.exact  # the point receptances on the fit grid, for the refits
-    if offsets.size > 1 and not multiport and fit.hysteretic:  # loss factors in the model
-        multiport = True
-        fit, n_taps, tail = _pole_fit(*args, every_lead, None, contact_compliance, point)
+    fit = None
+    if offsets.size > 1 and not multiport and not viscous:
+        # several wheels on a hysteretic receptance (its loss angle, read before any fit:
+        # hysteretic_receptance): the whole matrix is fitted at once, without the fit of
+        # the point receptances alone that only told TrackFit.hysteretic (the same
+        # decision, from the same point receptances: checked below; the metro half car
+        # on its hysteretic slab track: 1.7 s of CPU less; issue 15)
+        fit, n_taps, tail = _pole_fit(*args, every_lead, None, contact_compliance)
+        multiport = fit.hysteretic
+        if not multiport:  # the two values disagree: as before, the point fit first
+            fit = None
+    if fit is None:
+        fit, n_taps, tail = _pole_fit(*args, leads, local, contact_compliance)
+        point = fit.exact  # the point receptances on the fit grid, for the refits
+        if offsets.size > 1 and not multiport and fit.hysteretic:  # loss factors in the model
+            multiport = True
+            fit, n_taps, tail = _pole_fit(*args, every_lead, None, contact_compliance, point)
     f_wave = min(0.5 / dt, WAVE_FREQUENCY)
     dx = shortest_wavelength(scenario.track.rail, f_wave) / POINTS_PER_WAVELENGTH
     n_near = int(np.ceil(NEAR_TIME / dt))
