@@ -18,9 +18,15 @@ import pytest
 from app.schema import validate
 from solver.chain import run
 from solver.contact_filter import amplitude_filter
+from solver.time_domain.vector_fit import remembered
 from tests.conftest import load_raw
 
 WAVELENGTH = 0.03  # [m], corrugation shorter than 5 patch lengths
+#: the vector fits of the module's runs (vector_fit.remembered): the Hertz, NORM and
+#: smooth NORM runs fit the same track's receptances at the same speed and sample rate
+#: (the contact is not an argument of the fit), the same poles bit for bit; the runs
+#: that share them are in one xdist group (reads_runs)
+FITS: dict = {}
 
 
 def _scenario(contact: str, contact_filter: bool = False, roughness=True):
@@ -39,11 +45,12 @@ def _scenario(contact: str, contact_filter: bool = False, roughness=True):
 
 @pytest.fixture(scope="module")
 def runs():
-    return {c: run(_scenario(c)) for c in ("hertz", "norm")}
+    with remembered(FITS):
+        return {c: run(_scenario(c)) for c in ("hertz", "norm")}
 
 
-#: the tests that read ``runs`` (9.3 s of CPU) run in one xdist worker: each worker that
-#: ran one of them computed the module fixture again
+#: the tests that read ``runs`` (9.3 s of CPU) or its fits (FITS) run in one xdist
+#: worker: each worker that ran one of them computed the module fixture again
 reads_runs = pytest.mark.xdist_group("test_time_domain_norm.runs")
 
 
@@ -88,9 +95,11 @@ def test_frequency_domain_contact_filter_lowers_the_force_by_the_filter(runs):
     assert filt.values[band] - plain.values[band] == pytest.approx(h_db, abs=0.05)
 
 
+@reads_runs
 @pytest.mark.slow(cpu_s=4.0)
 def test_smooth_norm_rests_on_the_static_load():
-    result = run(_scenario("norm", roughness=False))
+    with remembered(FITS):
+        result = run(_scenario("norm", roughness=False))
     f = result.get("contact_force.time").values
     assert np.allclose(f, 75e3, rtol=1e-9)
     # a smooth continuous track: the rail deflects by its static amount only
