@@ -16,6 +16,7 @@ from solver.time_domain import simulate
 from solver.time_domain.causal_fit import static_target
 from solver.time_domain.loop import run_direct, run_fast, run_fast_python
 from solver.time_domain.simulate import excitation, phase_weights, prepare
+from solver.time_domain.vector_fit import remembered
 from tests.test_time_domain_doubles import (
     EI,
     MASS,
@@ -33,6 +34,21 @@ from tests.test_time_domain_doubles import (
 
 C_H = 9.4e10  # Hertz constant of the doubles' scenario [N/m^1.5]
 P0 = 75e3  # static load of the mass double [N]
+
+#: the vector fits of the module's runs (vector_fit.remembered), for its later runs that
+#: fit the same receptances (the same poles bit for bit: the Winkler beam's at 20 kHz,
+#: fitted by the linear-contact, moving-load, static, Hertz, loss-of-contact and
+#: two-wheel runs); with the module fixture ``discrete_run`` (7.7 s of CPU to
+#: prepare), the module's tests run in one xdist worker (each worker that ran one of
+#: them prepared or fitted again)
+FITS: dict = {}
+pytestmark = pytest.mark.xdist_group("test_time_domain")
+
+
+@pytest.fixture(autouse=True)
+def _remembered_fits():
+    with remembered(FITS):
+        yield
 
 
 def _fit(force, fs, frequency, periods):
@@ -165,12 +181,6 @@ def discrete_run():
     return sc, track, vehicle, prepare(sc, track, vehicle)
 
 
-#: the tests that read ``discrete_run`` (7.7 s of CPU to prepare) run in one xdist
-#: worker: each worker that ran one of them prepared it again
-reads_discrete_run = pytest.mark.xdist_group("test_time_domain.discrete_run")
-
-
-@reads_discrete_run
 @pytest.mark.slow(cpu_s=7.7)  # the fixture's CPU: the group's scheduling weight
 def test_sleeper_passing_frequency_in_force(discrete_run):
     """A smooth wheel on discrete supports: the force spectrum shows the sleeper-passing
@@ -191,7 +201,6 @@ def test_sleeper_passing_frequency_in_force(discrete_run):
         assert 20.0 * np.log10(line / between) > 20.0
 
 
-@reads_discrete_run
 def test_fast_loop_equals_direct_convolution(discrete_run):
     """The partitioned-FFT loop and the plain direct convolution (O(N L)) agree to 1e-6
     relative on a discretely supported track with a flat that makes the wheel lose
