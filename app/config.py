@@ -92,6 +92,13 @@ class Settings(BaseSettings):
     broker_timeout_s: float = Field(
         default=1.0, gt=0, le=60, description="bound of one publish or check on the broker"
     )
+    broker_retry_s: float | None = Field(
+        default=None,
+        gt=0,
+        le=600,
+        description="after a failed publish, publishing is skipped for so long (the sweep "
+        "sends those jobs later; default 5 broker_timeout_s)",
+    )
     drain_timeout_s: float = Field(
         default=30.0, ge=0, description="SIGTERM: wait so long for running jobs, then requeue"
     )
@@ -131,6 +138,12 @@ class Settings(BaseSettings):
             raise ValueError("running_stale_s must exceed twice heartbeat_s and worker_heartbeat_s")
         for tenant in self.tenant_limits:
             self.limits_for(tenant)  # a bad override fails at start, not in a request
+
+    @property
+    def broker_down_s(self) -> float:
+        """Seconds for which a publish that failed makes the queue skip publishing
+        (``worker.queue.CeleryQueue``): ``broker_retry_s``, else 5 ``broker_timeout_s``."""
+        return self.broker_retry_s or 5 * self.broker_timeout_s
 
     @property
     def consumer_heartbeat_s(self) -> float:

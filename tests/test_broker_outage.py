@@ -38,6 +38,11 @@ from tests.faults import FreezableProxy, MemoryQueue
 from tests.service import free_port
 
 CLIENTS, THREADS, CONNECTIONS = 16, 8, 4
+#: the load before the freeze and after the thaw, and the freeze [s]. A publish in the
+#: request with a database connection held (the defect) blocks ~2 broker timeouts (2 s)
+#: before the queue skips publishing: a freeze past that and the pool timeout (2 s)
+#: fails requests (4 s: 9 503s with that defect put back, as the 8 s it froze before)
+WARM_S, FROZEN_S = 0.5, 4.0
 
 
 class InThreadServer:
@@ -99,11 +104,15 @@ def test_a_frozen_broker_fails_no_request_and_every_job_is_queued(postgres_url, 
         database_url=postgres_url,
         broker_url=f"redis://127.0.0.1:{proxy.port}/{db_index}",
         broker_timeout_s=1.0,
+        # after a failed publish the queue skips publishing for 1 s, not the default 5:
+        # the jobs left to the sweep reach the queue ~1 s after the thaw instead of ~5 s
+        # (the skip is not under test; that every job gets there is)
+        broker_retry_s=1.0,
         db_pool_size=CONNECTIONS,
         db_max_overflow=0,
         # 2 s, not the default 1 s: on a loaded CI machine a few checkouts of a busy pool
         # took over 0.5 s (4 of 850 requests) with nothing held by the broker; before the
-        # fix connections were held for the whole 8 s freeze, which 2 s still catches
+        # fix connections were held for the whole freeze (FROZEN_S), which 2 s still catches
         db_pool_timeout_s=2.0,
         # the broker is under test, not PostgreSQL: a statement starved for 1.5 s (the
         # default bound) at load ~8 failed one request with nothing held by the broker
@@ -144,11 +153,11 @@ def test_a_frozen_broker_fails_no_request_and_every_job_is_queued(postgres_url, 
             ]
             for w in workers:
                 w.start()
-            time.sleep(1.0)
+            time.sleep(WARM_S)
             proxy.freeze()
-            time.sleep(8.0)
+            time.sleep(FROZEN_S)
             proxy.thaw()
-            time.sleep(1.0)
+            time.sleep(WARM_S)
             stop.set()
             for w in workers:
                 w.join(60)

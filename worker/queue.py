@@ -43,7 +43,7 @@ class CeleryQueue:
             self._down_until = 0.0
             return True
         except Exception as exc:
-            self._down_until = time.monotonic() + 5 * self.settings.broker_timeout_s
+            self._down_until = time.monotonic() + self.settings.broker_down_s
             reason = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
             log.warning("could not send job %s to the broker (%s); the sweep will retry",
                         job_id, reason)  # fmt: skip
