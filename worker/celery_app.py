@@ -64,8 +64,13 @@ def make_celery(settings: Settings | None = None, *, tasks: bool = True) -> Cele
         # a pool child that died (killed, out of memory) has its job rejected and sent
         # again after this wait for a result it may have sent before it died (Celery's
         # default 10 s: the whole delay of a killed job's second attempt). Results go to
-        # the database, not through the pool, and the pipe delivers within milliseconds.
-        worker_lost_wait=1.0,
+        # the database, not through the pool, and the pipe delivers within milliseconds;
+        # a job rejected although its child had ended it is delivered again and found
+        # finished (worker.execution). The embedded worker's pool (billiard's, checked
+        # every 0.8 s) sees the loss at its next check and the wait's end at the one after
+        # that: 1 s made that the second check after (1.6-2.4 s from the kill to the
+        # requeue), 0.1 s the first (0.8-1.6 s)
+        worker_lost_wait=0.1,
         task_time_limit=settings.job_time_limit_s,
         task_soft_time_limit=max(settings.job_time_limit_s - 10, 5),
         task_ignore_result=True,
