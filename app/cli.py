@@ -124,9 +124,19 @@ def _exit_with_parent(parent: int) -> None:
     the worker must not live on as an orphan. Its jobs are not lost: their rows stay
     ``running`` without a heartbeat and the sweep re-sends them.
     """
+    import select
     import threading
 
     def watch() -> None:
+        # a pidfd of the parent turns readable when it exits (Linux 5.3): the group ends
+        # at once, not up to a 1 s poll later (the fallback elsewhere). Opened, then
+        # checked: a parent that died before the open is no longer this one's parent.
+        try:
+            fd = os.pidfd_open(parent)
+        except (AttributeError, OSError):
+            fd = None
+        if fd is not None and os.getppid() == parent:
+            select.select([fd], [], [])
         while os.getppid() == parent:
             time.sleep(1.0)
         os.killpg(os.getpgrp(), signal.SIGKILL)
