@@ -99,6 +99,13 @@ class Settings(BaseSettings):
         description="after a failed publish, publishing is skipped for so long (the sweep "
         "sends those jobs later; default 5 broker_timeout_s)",
     )
+    restart_backoff_s: float = Field(
+        default=1.0,
+        gt=0,
+        le=30,
+        description="railvib serve restarts a worker (or beat) that died after so long, "
+        "doubling to 30 s while it keeps dying",
+    )
     drain_timeout_s: float = Field(
         default=30.0, ge=0, description="SIGTERM: wait so long for running jobs, then requeue"
     )

@@ -2,7 +2,8 @@
 
 Issue 13: the embedded worker died and nothing noticed (item 7); SIGTERM killed a running
 job, which was re-run only ~68 s after the restart (item 11). Here:
-- a worker that exits unasked is restarted, with a logged backoff (1 s doubling to 30 s);
+- a worker that exits unasked is seen at once (on a pidfd of it) and restarted after a
+  logged backoff (``restart_backoff_s``, 1 s, doubling to 30 s);
 - stopping sends SIGTERM to the worker's main process only (Celery's warm shutdown: it
   takes no new job and lets the running one finish), waits up to ``drain_timeout_s``,
   then hands the jobs still running in that process group back to the queue at once
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import os
+import select
 import signal
 import socket
 import subprocess
@@ -99,11 +101,30 @@ class WorkerSupervisor(threading.Thread):
         )
         log.info("worker started (pid %d)", self.proc.pid)
 
+    def _wait_exit(self, timeout: float) -> None:
+        """Wait up to ``timeout`` s for the process to exit: on a pidfd of it, readable
+        once it has exited (Linux 5.3), else (no pidfd) for ``timeout`` (or a stop)."""
+        proc = self.proc
+        if proc is None:
+            return
+        try:
+            fd = os.pidfd_open(proc.pid)
+        except ProcessLookupError:
+            return  # reaped already
+        except (AttributeError, OSError):
+            self.stopping.wait(timeout)
+            return
+        try:
+            select.select([fd], [], [], timeout)
+        finally:
+            os.close(fd)
+
     def run(self) -> None:
-        backoff = 1.0
+        backoff = first = self.settings.restart_backoff_s
         with self._lock:
             self._spawn()
-        while not self.stopping.wait(0.5):
+        while not self.stopping.is_set():
+            self._wait_exit(0.5)
             with self._lock:
                 if self.stopping.is_set() or self.proc is None:
                     return
@@ -120,7 +141,7 @@ class WorkerSupervisor(threading.Thread):
                 if self.stopping.is_set():
                     return
                 self._spawn()
-            backoff = 1.0 if time.monotonic() - started > 60 else min(2 * backoff, 30.0)
+            backoff = first if time.monotonic() - started > 60 else min(2 * backoff, 30.0)
 
     def stop(self) -> None:
         """Drain the worker (see the module docstring) and end its process group."""

@@ -85,6 +85,9 @@ class Service:
                 # a first numba compile holds the GIL (and so the heartbeat) for seconds on a
                 # loaded machine; dead workers are found by their PID, not by this
                 "RAILVIB_RUNNING_STALE_S": "30",
+                # a dead worker is restarted 0.1 s after its exit, not 1 s (the restart is
+                # under test, not its backoff)
+                "RAILVIB_RESTART_BACKOFF_S": "0.1",
                 "PYTHONUNBUFFERED": "1",
             }
         )
