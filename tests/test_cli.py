@@ -79,10 +79,25 @@ def test_run_writes_a_result_document(tmp_path, capsys):
     assert "%" in err  # progress was shown
 
 
-def test_submit_to_a_dead_server_exits_1(tmp_path, capsys):
+def test_submit_to_a_dead_server_exits_1(tmp_path, capsys, monkeypatch):
+    """Exit 1 once the transport's connection retries (3) are spent. Their backoff
+    (httpcore's 0, 0.5 and 1 s: 1.5 s of this test's wall) is not under test: none here."""
+    from httpcore._backends.sync import SyncBackend
+    from httpcore._sync import connection
+
+    monkeypatch.setattr(connection, "RETRIES_BACKOFF_FACTOR", 0.0)
+    connects: list[int] = []
+    connect_tcp = SyncBackend.connect_tcp
+
+    def counted(self, *args, **kwargs):
+        connects.append(kwargs.get("port"))
+        return connect_tcp(self, *args, **kwargs)
+
+    monkeypatch.setattr(SyncBackend, "connect_tcp", counted)
     code, _, _ = cli(capsys, "submit", str(SCENARIOS / "tram_slab_soft_ground.json"),
                      "--url", "http://127.0.0.1:9")  # fmt: skip
     assert code == 1
+    assert connects == [9] * 4  # the first connect and its 3 retries
 
 
 def railvib_in_process(*args: str) -> subprocess.CompletedProcess:
