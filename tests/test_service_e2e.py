@@ -284,7 +284,7 @@ def test_the_worker_does_not_outlive_a_killed_server(tmp_path):
                 if os.path.exists(f"/proc/{p}")
                 and open(f"/proc/{p}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
             ]
-            time.sleep(0.2)
+            time.sleep(0.05)  # the group ends within ~0.05 s (a pidfd of serve)
         assert not alive, f"orphaned worker processes {alive}"
     finally:
         svc.stop()
