@@ -207,7 +207,7 @@ def embedded_service(tmp_path_factory) -> Iterator:
     svc = Service(tmp_path_factory.mktemp("embedded"), {"RAILVIB_BEAT_RELOAD_S": "0.5"})
     svc.start()
     yield svc
-    svc.stop()
+    svc.kill()
 
 
 @pytest.fixture

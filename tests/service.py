@@ -8,7 +8,7 @@ import socket
 import subprocess
 import sys
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from functools import cache
 from pathlib import Path
 
@@ -156,6 +156,22 @@ class Service:
             except subprocess.TimeoutExpired:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait()
+        self.log.close()
+
+    def kill(self) -> None:
+        """End the service at once (SIGKILL of serve's group and of its worker's and
+        beat's), for a fixture's teardown: :meth:`stop`'s graceful stop (the worker's warm
+        shutdown, whose pool child sleeps 1 s on its way out) took 1.5-2.3 s, and is
+        tested where it is under test (``tests/test_service_faults.py``)."""
+        if self.proc and self.proc.poll() is None:
+            from app.supervise import processes
+
+            children = processes(parent=self.proc.pid)  # the worker and beat, own groups
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            for pid in children:
+                with suppress(ProcessLookupError):
+                    os.killpg(pid, signal.SIGKILL)
+            self.proc.wait()
         self.log.close()
 
     def client(self) -> httpx.Client:

@@ -46,7 +46,7 @@ def redis_postgres_service(tmp_path_factory):
         try:
             yield svc
         finally:
-            svc.stop()
+            svc.kill()
 
 
 @pytest.fixture(

@@ -91,8 +91,7 @@ def handed_on():
     services: list[Service] = []
     yield services
     for svc in services:
-        svc.release()
-        svc.stop()
+        svc.kill()
 
 
 # one process runs both (xdist): the restart of the first is the service the second stops
