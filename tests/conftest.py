@@ -311,6 +311,30 @@ def _descendants() -> list[int]:
     return _TREE["pids"]
 
 
+#: CPU seconds of descendants that ended unreaped within this process's tree (a service
+#: killed outright, :meth:`tests.service.Service.kill`: its worker's CPU never reaches
+#: this process's RUSAGE_CHILDREN), as last read before they were killed
+_LOST_CPU = [0.0]
+
+
+def count_cpu_of_family(root: int) -> None:
+    """Add the CPU seconds of the live descendants of ``root`` (each with its reaped
+    children) to :data:`_LOST_CPU`, just before they are killed with ``root``, which this
+    process reaps (its own CPU reaches RUSAGE_CHILDREN), they not: the per-test CPU then
+    goes on without a jump (a negative test) when they vanish."""
+    children: dict[int, list[int]] = {}
+    for name in os.listdir("/proc"):
+        if name.isdigit() and (fields := _stat(int(name))):
+            children.setdefault(int(fields[1]), []).append(int(name))
+    stack, total = list(children.get(root, ())), 0.0
+    while stack:
+        pid = stack.pop()
+        if (fields := _stat(pid)) is not None:
+            total += sum(int(x) for x in fields[11:15]) / _TICK
+        stack.extend(children.get(pid, ()))
+    _LOST_CPU[0] += total
+
+
 def _descendants_cpu() -> float:
     """CPU seconds of this process's live descendants, each with its reaped children
     (utime + stime + cutime + cstime of /proc/PID/stat; 0 where there is no /proc)."""
@@ -335,7 +359,8 @@ def pytest_addoption(parser) -> None:
 
 def _cpu_now() -> float:
     children = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return time.process_time() + children.ru_utime + children.ru_stime + _descendants_cpu()
+    return (time.process_time() + children.ru_utime + children.ru_stime + _descendants_cpu()
+            + _LOST_CPU[0])  # fmt: skip
 
 
 @pytest.hookimpl(hookwrapper=True)

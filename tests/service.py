@@ -161,12 +161,16 @@ class Service:
     def kill(self) -> None:
         """End the service at once (SIGKILL of serve's group and of its worker's and
         beat's), for a fixture's teardown: :meth:`stop`'s graceful stop (the worker's warm
-        shutdown, whose pool child sleeps 1 s on its way out) took 1.5-2.3 s, and is
-        tested where it is under test (``tests/test_service_faults.py``)."""
+        shutdown, whose pool child sleeps 1 s on its way out) took 1.5-2.3 s; it is run
+        where it is under test (``tests/test_service_faults.py``). The CPU of the killed
+        processes, which no process of the tests reaps, is counted as they end
+        (``tests.conftest.count_cpu_of_family``)."""
         if self.proc and self.proc.poll() is None:
             from app.supervise import processes
+            from tests.conftest import count_cpu_of_family
 
             children = processes(parent=self.proc.pid)  # the worker and beat, own groups
+            count_cpu_of_family(self.proc.pid)
             os.killpg(self.proc.pid, signal.SIGKILL)
             for pid in children:
                 with suppress(ProcessLookupError):
