@@ -8,7 +8,7 @@ import socket
 import subprocess
 import sys
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from functools import cache
 from pathlib import Path
 
@@ -85,6 +85,9 @@ class Service:
                 # a first numba compile holds the GIL (and so the heartbeat) for seconds on a
                 # loaded machine; dead workers are found by their PID, not by this
                 "RAILVIB_RUNNING_STALE_S": "30",
+                # a dead worker is restarted 0.1 s after its exit, not 1 s (the restart is
+                # under test, not its backoff)
+                "RAILVIB_RESTART_BACKOFF_S": "0.1",
                 "PYTHONUNBUFFERED": "1",
             }
         )
@@ -153,6 +156,26 @@ class Service:
             except subprocess.TimeoutExpired:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait()
+        self.log.close()
+
+    def kill(self) -> None:
+        """End the service at once (SIGKILL of serve's group and of its worker's and
+        beat's), for a fixture's teardown: :meth:`stop`'s graceful stop (the worker's warm
+        shutdown, whose pool child sleeps 1 s on its way out) took 1.5-2.3 s; it is run
+        where it is under test (``tests/test_service_faults.py``). The CPU of the killed
+        processes, which no process of the tests reaps, is counted as they end
+        (``tests.conftest.count_cpu_of_family``)."""
+        if self.proc and self.proc.poll() is None:
+            from app.supervise import processes
+            from tests.conftest import count_cpu_of_family
+
+            children = processes(parent=self.proc.pid)  # the worker and beat, own groups
+            count_cpu_of_family(self.proc.pid)
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            for pid in children:
+                with suppress(ProcessLookupError):
+                    os.killpg(pid, signal.SIGKILL)
+            self.proc.wait()
         self.log.close()
 
     def client(self) -> httpx.Client:
