@@ -326,27 +326,58 @@ def test_models_differing_only_in_the_rail_share_the_slab_ground_solution():
         SlabOnGround(SMALL, Ground(STIFF_SOIL), None, 40.0, base=soft_pad.base)
 
 
-def _cartesian_mobility(model, frequency, idx, spacing):
+#: the 4 x 2 m slab on a 5 % damped soft ground of the mobility tests, designed to 40 Hz
+SMALL_4X2 = SlabPlate(4.0, 2.0, 0.3, 25e9, 0.3, 2500.0, 0.03, 0.5)
+DAMPED_SOFT = Ground(Medium(160.0, 600.0, 1200.0, 0.05, 0.05))
+
+#: the tests that read ``small_slab_part`` run in one xdist worker (each worker that ran
+#: one of them would build it, and the Cartesian kernel grid, again)
+reads_small_slab_part = pytest.mark.xdist_group("test_slab_ground.small_slab_part")
+
+
+class _CartesianKernel:
+    """The ground kernel ``N(|k|)`` at one frequency on the uniform (k_x, k_y) grid of
+    :func:`_cartesian_mobility` (``k1`` both ways, 0 outside ``|k| <= k_max``), evaluated
+    once per grid one k_y line at a time and kept for the parity classes that read it."""
+
+    def __init__(self, model, frequency: float, spacing: float):
+        k_max = model.quadrature.k_max
+        self.k1 = np.arange(-k_max, k_max + 0.5 * spacing, spacing)
+        self.rows = np.zeros((self.k1.size, self.k1.size), dtype=complex)
+        for row in range(self.k1.size):
+            kr = np.hypot(self.k1, self.k1[row])
+            inside = kr <= k_max
+            self.rows[row, inside] = model.kernel.flexibility(frequency, kr[inside])
+        self.frequency, self.spacing = float(frequency), float(spacing)
+
+
+@pytest.fixture(scope="module")
+def small_slab_part():
+    """The 4 x 2 m slab's part on the damped soft ground (overlaps computed once), and the
+    Cartesian grid's kernel at 30 Hz, dk 0.02 rad/m (~0.4 s of CPU: 1.6e6 points), for the
+    tests that read them (:data:`reads_small_slab_part`); nothing here is written to."""
+    model = SlabOnGround(SMALL_4X2, DAMPED_SOFT, None, 40.0)
+    return model, _CartesianKernel(model, 30.0, 0.02)
+
+
+def _cartesian_mobility(model, grid: _CartesianKernel, idx):
     """Plain eq. (1) of solver.slab_ground.mobility: (k_x, k_y) trapezoid over
-    |k| <= k_max on a uniform grid, nothing precomputed, one k_y line at a time."""
+    |k| <= k_max on a uniform grid (``grid``: its kernel values), nothing else
+    precomputed, one k_y line at a time."""
     from solver.slab_ground.plate_modes import mode_transform_1d
 
-    modes, k_max = model.modes, model.quadrature.k_max
-    k1 = np.arange(-k_max, k_max + 0.5 * spacing, spacing)
+    modes, k1, spacing = model.modes, grid.k1, grid.spacing
     xt = mode_transform_1d(modes.n[idx], modes.length, k1)
     yt = mode_transform_1d(modes.m[idx], modes.width, k1)
     out = np.zeros((idx.size, idx.size), dtype=complex)
     for row in range(k1.size):
-        kr = np.hypot(k1, k1[row])
-        inside = kr <= k_max
-        n = np.zeros(k1.size, dtype=complex)
-        n[inside] = model.kernel.flexibility(frequency, kr[inside])
-        out += ((xt * n) @ xt.T) * np.outer(yt[:, row], yt[:, row])
+        out += ((xt * grid.rows[row]) @ xt.T) * np.outer(yt[:, row], yt[:, row])
     return out * spacing**2 / (4.0 * np.pi**2)
 
 
+@reads_small_slab_part
 @pytest.mark.parametrize("parity_class", [0, 3])
-def test_cross_modal_mobility_matches_a_plain_cartesian_quadrature(parity_class):
+def test_cross_modal_mobility_matches_a_plain_cartesian_quadrature(small_slab_part, parity_class):
     """Gamma_ij = (1/4pi^2) int int N(|k|) conj(Phi^_i) Phi^_j d^2k (Parseval) by the
     radial product integration of precomputed angular overlaps, against the plain
     Cartesian trapezoidal rule (dk = 0.02 rad/m, 1.6e6 points) at 30 Hz on a 4 x 2 m slab
@@ -354,14 +385,13 @@ def test_cross_modal_mobility_matches_a_plain_cartesian_quadrature(parity_class)
     Cartesian rule's own error falls from ~4e-6 (dk 0.02) to ~5e-8 (dk 0.01), measured:
     tolerance 2e-5 of the largest entry, for the first 6 modes of the class.
     """
-    slab = SlabPlate(4.0, 2.0, 0.3, 25e9, 0.3, 2500.0, 0.03, 0.5)
-    model = SlabOnGround(slab, Ground(Medium(160.0, 600.0, 1200.0, 0.05, 0.05)), None, 40.0)
     from solver.slab_ground.mobility import mobility_matrices
 
+    model, grid = small_slab_part
     idx = model.modes.classes[parity_class][:6]
-    weights = model.quadrature.weights(model.kernel, np.array([30.0]))
+    weights = model.quadrature.weights(model.kernel, np.array([grid.frequency]))
     mine = mobility_matrices(weights, model.overlaps)[parity_class][0][:6, :6]
-    reference = _cartesian_mobility(model, 30.0, idx, 0.02)
+    reference = _cartesian_mobility(model, grid, idx)
     assert np.abs(mine - reference).max() < 2e-5 * np.abs(reference).max()
 
 
@@ -372,15 +402,15 @@ def _tram_slab_part(design_frequency: float = 100.0) -> SlabOnGround:
     return SlabOnGround(slab, stiff, None, design_frequency)
 
 
-def test_tall_products_give_each_chunks_mobilities_bitwise():
+@reads_small_slab_part
+def test_tall_products_give_each_chunks_mobilities_bitwise(small_slab_part):
     """The internal grid's mobilities come from real products over PRODUCT_FREQUENCIES
     frequencies at once (mobility.weighted_products, unpacked per chunk): a row of a
     BLAS product does not depend on the other rows, so each chunk's Gamma is bitwise
     mobility_matrices' of that chunk alone (array_equal, no tolerance)."""
     from solver.slab_ground.mobility import mobility_matrices, unpack_products, weighted_products
 
-    slab = SlabPlate(4.0, 2.0, 0.3, 25e9, 0.3, 2500.0, 0.03, 0.5)
-    model = SlabOnGround(slab, Ground(Medium(160.0, 600.0, 1200.0, 0.05, 0.05)), None, 40.0)
+    model, _ = small_slab_part
     weights = model.quadrature.weights(model.kernel, np.linspace(0.0, 40.0, 13))
     products = weighted_products(weights, model.overlaps)
     for rows in (slice(0, 5), slice(5, 13)):
