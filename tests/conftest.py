@@ -355,6 +355,13 @@ def pytest_addoption(parser) -> None:
         help="show the N tests that used the most CPU (this process, its finished children "
         "and its live descendants); 0 for all",
     )
+    parser.addoption(
+        "--timeline",
+        action="store_true",
+        default=False,
+        help="show when each test process started, finished collecting, ran its first "
+        "test and ended its last (wall seconds from the run's start, and its own CPU)",
+    )
 
 
 def _cpu_now() -> float:
@@ -363,11 +370,77 @@ def _cpu_now() -> float:
             + _LOST_CPU[0])  # fmt: skip
 
 
+# ---- where a process's time goes outside its tests (``--timeline``) --------------------
+# Each process (the xdist controller, each worker) notes the wall time and its own CPU
+# (user + sys, no children) at: its start (/proc), collection finished, first test
+# started, last test ended; a worker sends its marks to the controller with its
+# ``workeroutput`` (xdist), which prints them relative to its own start.
+
+
+def _process_start() -> float:
+    """This process's start [s since the epoch] (/proc; now where there is no /proc)."""
+    try:
+        with open("/proc/self/stat") as f:
+            ticks = int(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/stat") as f:
+            boot = next(int(line.split()[1]) for line in f if line.startswith("btime"))
+    except (OSError, StopIteration, IndexError, ValueError):
+        return time.time()
+    return boot + ticks / _TICK
+
+
+_MARKS: dict[str, tuple[float, float]] = {}
+
+
+def _mark(name: str, *, first: bool = False) -> None:
+    if not (first and name in _MARKS):
+        _MARKS[name] = (time.time(), time.process_time())
+
+
+def pytest_collection_finish(session) -> None:
+    _mark("collected")
+
+
+def pytest_sessionfinish(session) -> None:
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if workeroutput is not None and session.config.getoption("--timeline"):
+        workeroutput["railvib_timeline"] = {"start": _process_start(), **_MARKS}
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error) -> None:
+    """xdist, in the controller: a worker's marks (``--timeline``)."""
+    marks = getattr(node, "workeroutput", {}).get("railvib_timeline")
+    if marks is not None:
+        _WORKER_MARKS[node.gateway.id] = marks
+
+
+_WORKER_MARKS: dict[str, dict] = {}
+
+
+def _show_timeline(terminalreporter) -> None:
+    rows = dict(sorted(_WORKER_MARKS.items())) or {"main": {"start": _process_start(), **_MARKS}}
+    t0 = min(_process_start(), *(m["start"] for m in rows.values()))
+    terminalreporter.write_sep("=", "timeline (wall s from the run's start; the process's CPU s)")
+    for name, m in rows.items():
+        cells = [f"{name}: start {m['start'] - t0:.1f}"]
+        for key in ("collected", "first test", "last test end"):
+            if key in m:
+                wall, cpu = m[key]
+                cells.append(f"{key} {wall - t0:.1f} (CPU {cpu:.1f})")
+        terminalreporter.write_line(", ".join(cells))
+    ends = [m["last test end"][0] for m in rows.values() if "last test end" in m]
+    if len(ends) > 1:
+        terminalreporter.write_line(f"last tests' ends differ by {max(ends) - min(ends):.1f} s")
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item, nextitem):
+    _mark("first test", first=True)
     start = _cpu_now()
     item.user_properties.append(("cpu_start", start))
     yield
+    _mark("last test end")
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -381,6 +454,8 @@ def pytest_runtest_makereport(item, call):
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
+    if config.getoption("--timeline") and getattr(config, "workerinput", None) is None:
+        _show_timeline(terminalreporter)
     n = config.getoption("--durations-cpu")
     if n is None or getattr(config, "_railvib_cpu_shown", False):
         return
