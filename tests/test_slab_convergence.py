@@ -55,15 +55,26 @@ def _scenario(medium: Medium, receivers=()) -> Scenario:
 PLAIN = Discretisation(residual_flexibility=False)
 
 
+#: the reference's radial quadrature reaches this many times its mode wavenumber limit
+#: (the defaults' 2.0 serve every output, off-slab receivers too). Measured on stiff
+#: ground, the 9x modes' point receptance moves by 1.9e-4, 4.2e-4, 6.3e-4 and 1.4e-3 dB
+#: from 2.0 to 1.5, 1.25, 1.125 and 1.0: at 1.25 0.6 % of the reference's own truncation
+#: error (0.066 dB) and 1.3 % of the tests' smallest margin (the plain defaults' 0.531 dB
+#: against 0.5), for the overlaps of 2204 modes at 560 radial nodes, not 900
+REFERENCE_QUADRATURE_FACTOR = 1.25
+
+
 def _reference_point(medium: Medium, f: np.ndarray) -> np.ndarray:
     """The plain point receptance with three times the mode wavenumber limit (9x the
-    modes; its own truncation error 1/9 of the defaults', ~0.06 dB on stiff ground)."""
+    modes; its own truncation error 1/9 of the defaults', ~0.06 dB on stiff ground), its
+    radial quadrature to :data:`REFERENCE_QUADRATURE_FACTOR` times that limit."""
     scale = 3.0
     d = Discretisation(
         mode_factor=2.5 * scale,
         rayleigh_factor=1.5 * scale,
         min_modes_across=12,
         residual_flexibility=False,
+        quadrature_factor=REFERENCE_QUADRATURE_FACTOR,
     )
     return SlabOnGround(SMALL, Ground(medium), None, 60.0, d).rail_line_point_receptance(
         f, 0.5, exact=True
@@ -73,7 +84,7 @@ def _reference_point(medium: Medium, f: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def stiff_reference() -> tuple[np.ndarray, np.ndarray]:
     """The stiff-ground scenario's check frequencies [Hz] and the 9x-mode plain reference
-    there [m/N] (:func:`_reference_point`, ~10 s of CPU: 2204 modes), computed once for
+    there [m/N] (:func:`_reference_point`, ~4.5 s of CPU: 2204 modes), computed once for
     the tests that read it (one xdist group, :data:`reads_stiff_reference`)."""
     f = convergence.check_frequencies(_scenario(STIFF).analysis.frequencies)
     return f, _reference_point(STIFF, f)
@@ -96,7 +107,7 @@ def test_point_receptance_is_the_slabs_point_force_response():
 
 
 @reads_stiff_reference
-@pytest.mark.slow(cpu_s=13.0)  # measured with the reference's ~10 s (tests/conftest.py)
+@pytest.mark.slow(cpu_s=5.5)  # measured with the reference's ~4.5 s (tests/conftest.py)
 def test_stiff_ground_point_receptance_is_caught_and_refined(stiff_reference):
     """Issue 11: on stiff ground (Cs 800 m/s) the slab's plain modal sum (no residual
     flexibility) at the defaults is ~0.6 dB off at the point (it converges as K_m^-2:
@@ -129,7 +140,7 @@ def _per_output(c: dict) -> dict[str, float]:
 
 
 @reads_stiff_reference
-@pytest.mark.slow(cpu_s=1.0)  # measured beside the reference's first reader (alone ~12 s)
+@pytest.mark.slow(cpu_s=1.0)  # measured beside the reference's first reader (alone ~5 s)
 def test_stiff_ground_point_receptance_is_vouched_for_at_the_defaults_with_the_residual(
     stiff_reference,
 ):
