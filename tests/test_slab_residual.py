@@ -74,16 +74,16 @@ def test_residual_leaves_converged_outputs_and_the_off_slab_field():
     0.04-0.07 dB, plain 0.04-0.08 dB); the slab's point receptance at 0 and 10 Hz, where
     the omitted modes' static part is the leading error, moves towards it (0.26 -> 0.09,
     0.23 -> 0.11 dB). (At 25-40 Hz on this soft ground the retained tractions' own
-    convergence dominates: 0.14-0.20 dB either way.)"""
+    convergence dominates: 0.14-0.20 dB either way.) The reference's internal grid is
+    these frequencies alone (its rail-head receptance exact there, not interpolated from
+    501 frequencies of 9 x the modes: the same at 0, 10 and 40 Hz, grid points either
+    way, and 1.6e-10 relative at 25 Hz; ~1 s of CPU less), and its off-slab field,
+    which nothing reads, is not computed."""
     f = np.array([0.0, 10.0, 25.0, 40.0])
     x0 = 0.5
     points = np.array([[0.0, 8.0], [1.0, 1.5]])
     levels = {}
-    for name, d in (
-        ("corrected", Discretisation()),
-        ("plain", PLAIN),
-        ("reference", Discretisation(7.5, 4.5, min_modes_across=12, residual_flexibility=False)),
-    ):
+    for name, d in (("corrected", Discretisation()), ("plain", PLAIN)):
         m = SlabOnGround(SMALL, Ground(SOFT), _rail(), 40.0, d)
         levels[name] = (
             m.transfer_receptance(f, x0, [x0])[:, 0],
@@ -91,7 +91,10 @@ def test_residual_leaves_converged_outputs_and_the_off_slab_field():
             m.rail_line_point_receptance(f, x0, exact=True),
         )
     (head_c, w_c, p_c), (_, w_p, p_p) = levels["corrected"], levels["plain"]
-    head_ref, _, p_ref = levels["reference"]
+    d = Discretisation(7.5, 4.5, min_modes_across=12, residual_flexibility=False)
+    reference = SlabOnGround(SMALL, Ground(SOFT), _rail(), 40.0, d, internal_grid=f)
+    head_ref = reference.transfer_receptance(f, x0, [x0])[:, 0]
+    p_ref = reference.rail_line_point_receptance(f, x0, exact=True)
     np.testing.assert_allclose(w_c[:, 0], w_p[:, 0], rtol=1e-12, atol=0.0)
     assert _db(head_c, head_ref).max() < 0.1
     assert np.all(_db(p_c, p_ref)[:2] < 0.5 * _db(p_p, p_ref)[:2])
