@@ -274,6 +274,16 @@ def panel_overlaps(
     m_all = np.unique(modes.m[picked])
     packs = [packed_index(c.size)[0] for c in modes.classes]
     works = [np.zeros((c.size, c.size), order="F") for c in modes.classes]
+    # the transforms' products of each class, p (G, nc, nq), in two buffers kept for the
+    # pass (sized for its widest panel) instead of new arrays per panel and class: the
+    # same values, without the page faults of fresh multi-megabyte temporaries (stiff
+    # tram's refined level, 2 x 363 modes over 90 panels: 0.75 -> 0.12 s CPU)
+    order = quadrature.reference_nodes.size
+    widest = order * angular_points(float(quadrature.edges[-1]), diagonal, angular_factor)
+    buffers = [
+        (np.empty(widest * c.size), np.empty(widest * c.size)) if w else None
+        for c, w in zip(modes.classes, wanted, strict=True)
+    ]
     for nodes, k_top in _panel_batches(quadrature):
         nq = angular_points(k_top, diagonal, angular_factor)
         theta = (np.arange(nq) + 0.5) * (0.5 * np.pi / nq)
@@ -287,7 +297,12 @@ def panel_overlaps(
             if idx.size == 0 or not wanted[c]:
                 packed.append(None)
                 continue
-            p = xt[:, modes.n[idx]] * yt[:, modes.m[idx]]  # (G, nc, nq)
+            shape = (nodes.size, idx.size, nq)
+            size = nodes.size * idx.size * nq
+            first, second = buffers[c]
+            # p = xt[:, n] * yt[:, m], (G, nc, nq), written over the kept buffers
+            p = np.take(xt, modes.n[idx], axis=1, out=first[:size].reshape(shape), mode="wrap")
+            p *= np.take(yt, modes.m[idx], axis=1, out=second[:size].reshape(shape), mode="wrap")
             target = None if targets is None else targets[c]
             out = np.empty((nodes.size, packs[c].size)) if target is None else target
             work = works[c]
@@ -430,15 +445,27 @@ def weighted_products(weights: np.ndarray, overlaps: list[np.ndarray]) -> list[n
     return [stacked @ a for a in overlaps]
 
 
-def unpack_products(both: np.ndarray, rows: slice) -> np.ndarray:
+def unpack_products(
+    both: np.ndarray, rows: slice, out: np.ndarray | None = None, work: np.ndarray | None = None
+) -> np.ndarray:
     """``Gamma`` (nrows, nc, nc) complex of the frequencies ``rows`` of a class's
-    :func:`weighted_products` ``both``: the same values as ``_unpack(_weighted(...))``."""
+    :func:`weighted_products` ``both``: the same values as ``_unpack(_weighted(...))``.
+    ``out`` (at least nrows nc nc complex) and ``work`` (at least nrows nc (nc + 1) / 2
+    complex), if given, are flat buffers the result and the packed complex values are
+    written to (a caller's, kept over its chunks: no fresh temporaries to fault in)."""
     nf = both.shape[0] // 2
     nc = int(round((np.sqrt(8 * both.shape[1] + 1) - 1) / 2))
     re, im = both[rows], both[nf + rows.start : nf + rows.stop]
-    packed = np.empty(re.shape, dtype=complex)  # then one take of the complex values
+    if work is None:
+        packed = np.empty(re.shape, dtype=complex)  # then one take of the complex values
+    else:
+        packed = work[: re.size].reshape(re.shape)
     packed.real, packed.imag = re, im
-    return _unpack(packed, nc)
+    if out is None:
+        return _unpack(packed, nc)
+    gamma = out[: re.shape[0] * nc * nc].reshape(re.shape[0], nc * nc)
+    np.take(packed, packed_index(nc)[1], axis=1, out=gamma, mode="wrap")
+    return gamma.reshape(re.shape[0], nc, nc)
 
 
 def mobility_matrices(

@@ -130,22 +130,38 @@ class SlabOnGround:
 
     def _line_pass(self, frequency: np.ndarray, x_load: float | None):
         """H (nf, nx, nx) (the omitted modes' part included) and, for a unit rail force at
-        ``x_load``, q and s (nf, nm) and its x-mode line loads (nf, nx)."""
+        ``x_load``, q and s (nf, nm) and its x-mode line loads (nf, nx).
+
+        Per parity class (``SlabGround.class_solutions``), ``H[cols, cols] += G s_c``
+        (``SlabGround.line_block``) and, for the rail force's line loads ``l``,
+        ``s = s_c l[cols]`` and ``q = Gamma s / M``: the unit loads' ``q_c = Gamma s_c / M``
+        (``nc^2 ncols`` per class and frequency) are not formed."""
         b = self.base
-        h = np.empty((frequency.size, b.n_values.size, b.n_values.size), dtype=complex)
+        nx = b.n_values.size
+        h = np.empty((frequency.size, nx, nx), dtype=complex)
         q_out = s_out = load_out = None
         if x_load is not None:
             spread = self._spread(frequency, np.array([float(x_load)]))  # (nf, nx, 1)
-            q_out = np.empty((frequency.size, b.modes.count), dtype=complex)
-            s_out = np.empty_like(q_out)
-            load_out = np.empty((frequency.size, b.n_values.size), dtype=complex)
-        for sl, q, s in b.solve_chunks(frequency, b.line_rhs):
-            h[sl] = b.add_line_residual(frequency[sl], b.line_rhs.T[None] @ q)
+            q_out = np.zeros((frequency.size, b.modes.count), dtype=complex)
+            s_out = np.zeros_like(q_out)
+            load_out = np.empty((frequency.size, nx), dtype=complex)
+        norm = b.modes.norm
+        rows = None  # line_block's weighted rows, one buffer for the pass
+        for sl, parts in b.class_solutions(frequency, b.line_rhs):
+            retained = np.zeros((sl.stop - sl.start, nx, nx), dtype=complex)
+            for idx, cols, gamma, s_c in parts:
+                if rows is None or rows.size < gamma.size:
+                    rows = np.empty(max(g.size for _, _, g, _ in parts), dtype=complex)
+                g_line = b.line_block(idx, cols, gamma, rows)
+                retained[:, cols[:, None], cols[None, :]] += g_line @ s_c
+            h[sl] = b.add_line_residual(frequency[sl], retained)
             if x_load is not None:
-                load = self._couple(frequency[sl], spread[sl], h[sl])[:, :, 0]
-                q_out[sl] = (q @ load[:, :, None])[:, :, 0]
-                s_out[sl] = (s @ load[:, :, None])[:, :, 0]
-                load_out[sl] = load
+                load = self._couple(frequency[sl], spread[sl], h[sl])  # (chunk, nx, 1)
+                for idx, cols, gamma, s_c in parts:
+                    s_l = s_c @ load[:, cols]  # (chunk, nc, 1)
+                    s_out[sl, idx] = s_l[:, :, 0]
+                    q_out[sl, idx] = (gamma @ s_l)[:, :, 0] / norm[idx][None, :]
+                load_out[sl] = load[:, :, 0]
         return h, q_out, s_out, load_out
 
     def _couple(self, frequency: np.ndarray, spread: np.ndarray, h: np.ndarray) -> np.ndarray:

@@ -388,7 +388,26 @@ class SlabGround:
 
         ``q`` plate modal displacements [m/N per unit rhs], ``s`` traction coefficients
         [Pa per unit rhs], both (chunk, nm, nr); eq. (1). A short grid summed panel by
-        panel (:meth:`_panel_sum`) is one chunk.
+        panel (:meth:`_panel_sum`) is one chunk. The blocks of :meth:`class_solutions`.
+        """
+        norm = self.modes.norm
+        for sl, parts in self.class_solutions(frequency, rhs):
+            nf = sl.stop - sl.start
+            q = np.zeros((nf, self.modes.count, rhs.shape[1]), dtype=complex)
+            s = np.zeros_like(q)
+            for idx, cols, gamma, s_c in parts:
+                block = _block(idx, cols)
+                s[block] = s_c
+                q[block] = (gamma @ s_c) / norm[idx][None, :, None]
+            yield sl, q, s
+
+    def class_solutions(self, frequency: np.ndarray, rhs: np.ndarray):
+        """Yield ``(slice, parts)`` per frequency chunk of eq. (1) for the modal loads
+        ``rhs`` (nm, nr): per parity class solved with a nonzero load, ``(idx, cols,
+        gamma, s_c)``, its modes ``idx``, the load columns ``cols`` that reach it, its
+        mobilities ``Gamma`` (chunk, nc, nc) [m^5/N] and traction coefficients ``s_c``
+        (chunk, nc, ncols) [Pa per unit rhs] (``q_c = Gamma s_c / M``). A short grid
+        summed panel by panel (:meth:`_panel_sum`) is one chunk.
         """
         norm = self.modes.norm
         kk4 = self.modes.wavenumber**4
@@ -400,6 +419,18 @@ class SlabGround:
         # chunks), each chunk's and class's Gamma unpacked from them when it is solved
         span = step * max(1, PRODUCT_FREQUENCIES // step)
         held, products, gammas = slice(0, 0), [], []
+        # flat buffers kept over the chunks (each class's Gamma, one system matrix, the
+        # packed values): the same values as new arrays, without faulting in tens of
+        # megabytes of fresh temporaries per chunk and class; a chunk's Gamma is valid
+        # until the next chunk is asked for
+        sizes = [c.size for c in self.modes.classes]
+        rows_max = min(step, frequency.size)
+        kept: list[np.ndarray | None] = [None] * len(sizes)
+        work = None
+        if not panel:
+            kept = [np.empty(rows_max * n * n, dtype=complex) for n in sizes]
+            work = np.empty(rows_max * max(sizes) * (max(sizes) + 1) // 2, dtype=complex)
+        system = np.empty(rows_max * max(sizes) ** 2, dtype=complex)
         for start in range(0, frequency.size, step):
             f = frequency[start : start + step]
             omega2 = (2.0 * np.pi * f) ** 2
@@ -410,24 +441,47 @@ class SlabGround:
                 held = slice(start, min(frequency.size, start + span))
                 products = weighted_products(self._weights(frequency[held]), self.overlaps)
             rows = slice(start - held.start, start - held.start + f.size)
-            q = np.zeros((f.size, self.modes.count, rhs.shape[1]), dtype=complex)
-            s = np.zeros_like(q)
+            parts = []
             for c, (idx, solved) in enumerate(zip(self.modes.classes, self._solved, strict=True)):
                 if idx.size == 0 or not solved or (panel and gammas[c] is None):
                     continue
                 cols = np.flatnonzero(np.any(rhs[idx] != 0, axis=0))
                 if cols.size == 0:
                     continue
-                gamma = gammas[c] if panel else unpack_products(products[c], rows)
+                if panel:
+                    gamma = gammas[c]
+                else:
+                    gamma = unpack_products(products[c], rows, kept[c], work)
                 p = plate * kk4[idx][None, :] - self.mass_per_area * omega2[:, None]
-                mat = p[:, :, None] * gamma
+                mat = system[: gamma.size].reshape(gamma.shape)
+                np.multiply(p[:, :, None], gamma, out=mat)
                 mat.reshape(f.size, -1)[:, :: idx.size + 1] += norm[idx][None, :]  # diagonal
                 b = np.broadcast_to(rhs[np.ix_(idx, cols)], (f.size, idx.size, cols.size))
-                s_c = np.linalg.solve(mat, b)
-                block = _block(idx, cols)
-                s[block] = s_c
-                q[block] = (gamma @ s_c) / norm[idx][None, :, None]
-            yield slice(start, start + f.size), q, s
+                parts.append((idx, cols, gamma, np.linalg.solve(mat, b)))
+            yield slice(start, start + f.size), parts
+
+    def line_block(
+        self, idx: np.ndarray, cols: np.ndarray, gamma: np.ndarray, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``G = R_c^T M^-1 Gamma`` (chunk, ncols, nc) [m^3/N] of a parity class (modes
+        ``idx``, line loads ``cols``, :meth:`class_solutions`), so that its part of the
+        line modal receptance is ``H[cols, cols] = G s_c`` (``R`` the unit x-mode line
+        loads :attr:`line_rhs`, ``H = R^T q``, ``q_c = Gamma s_c / M``). Each row of ``R``
+        has one nonzero, at the mode's own n: row ``n`` of ``G`` is the sum of the rows
+        ``Y_mi(y_R) / M_i Gamma_i`` of the class's modes with ``n_i = n`` (contiguous, the
+        truncation's order), ``nc^2`` operations instead of the ``nc^2 ncols`` of
+        ``Gamma s_c`` first. ``out``: a flat complex buffer of at least ``gamma.size`` for
+        the weighted rows (else a new array)."""
+        n = self.modes.n[idx]
+        weight = (self.line_rhs[idx, n] / self.modes.norm[idx])[None, :, None]
+        rows = np.empty_like(gamma) if out is None else out[: gamma.size].reshape(gamma.shape)
+        np.multiply(gamma, weight, out=rows)
+        if np.any(np.diff(n) < 0):  # not grouped by n: the dense product
+            pick = (cols[:, None] == n[None, :]).astype(float)  # (ncols, nc)
+            return pick[None] @ rows
+        groups, starts = np.unique(n, return_index=True)
+        summed = np.add.reduceat(rows, starts, axis=1)  # (chunk, ngroups, nc)
+        return summed[:, np.searchsorted(groups, cols)]
 
     def point_receptance(self, frequency: np.ndarray, x: float, y: float) -> np.ndarray:
         """Slab displacement at (x, y) per unit vertical point force there [m/N], (nf,)."""
