@@ -401,3 +401,28 @@ def test_panel_summed_mobilities_are_the_kept_overlaps_sum():
     kept = mobility_matrices(weights, model.overlaps)
     for a, b in zip(kept, by_panel, strict=True):
         assert np.abs(a - b).max() < 1e-13 * np.abs(a).max()
+
+
+@pytest.mark.parametrize("medium", [SOFT, Medium(800.0, 1800.0, 2500.0, 0.03, 0.03)])
+def test_line_pass_displacements_from_the_plate_rows_are_the_products(medium):
+    """The line pass takes the unit line loads' modal displacements from eq. (1)'s plate
+    rows, ``q = (F - M s) / (M p)`` (``SlabGround.class_displacements``), and the product
+    ``Gamma s / M`` only for the modes where that difference cancels or ``p = 0`` (the
+    rigid mode at 0 Hz, in the grid): H, and q and s of the reference load, against
+    ``solve_chunks``' products, to round-off, on soft and stiff ground from 0 Hz: measured
+    at most 1e-14 of each frequency's largest entry (tolerance 5e-14); without the
+    fallback, 7e-13 on the stiff ground at 3 Hz (and not finite at 0 Hz)."""
+    model = SlabOnGround(SMALL, Ground(medium), _rail(), 80.0)
+    base = model.base
+    f = np.array([0.0, 0.5, 3.0, 20.0, 55.0, 80.0])
+    h, q, s, load = model._line_pass(f, 0.7)
+    h_ref = np.empty_like(h)
+    q_ref, s_ref = np.empty_like(q), np.empty_like(s)
+    for sl, q_unit, s_unit in base.solve_chunks(f, base.line_rhs):
+        h_ref[sl] = base.add_line_residual(f[sl], base.line_rhs.T[None] @ q_unit)
+        q_ref[sl] = (q_unit @ load[sl][:, :, None])[:, :, 0]
+        s_ref[sl] = (s_unit @ load[sl][:, :, None])[:, :, 0]
+    for got, ref in ((h, h_ref), (q, q_ref), (s, s_ref)):
+        assert np.all(np.isfinite(got))
+        for i in range(f.size):  # each frequency against its own largest entry
+            assert np.abs(got[i] - ref[i]).max() <= 5e-14 * np.abs(ref[i]).max(), f[i]

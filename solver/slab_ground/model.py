@@ -132,10 +132,10 @@ class SlabOnGround:
         """H (nf, nx, nx) (the omitted modes' part included) and, for a unit rail force at
         ``x_load``, q and s (nf, nm) and its x-mode line loads (nf, nx).
 
-        Per parity class (``SlabGround.class_solutions``), ``H[cols, cols] += G s_c``
-        (``SlabGround.line_block``) and, for the rail force's line loads ``l``,
-        ``s = s_c l[cols]`` and ``q = Gamma s / M``: the unit loads' ``q_c = Gamma s_c / M``
-        (``nc^2 ncols`` per class and frequency) are not formed."""
+        Per parity class (``SlabGround.class_solutions``) the unit line loads' ``q_c``
+        from the plate rows of eq. (1) (``SlabGround.class_displacements``, not the
+        ``nc^2 ncols`` product ``Gamma s_c / M``), ``H[cols, cols] += R_c^T q_c`` and, for
+        the rail force's line loads ``l``, ``s = s_c l[cols]``, ``q = q_c l[cols]``."""
         b = self.base
         nx = b.n_values.size
         h = np.empty((frequency.size, nx, nx), dtype=complex)
@@ -145,22 +145,20 @@ class SlabOnGround:
             q_out = np.zeros((frequency.size, b.modes.count), dtype=complex)
             s_out = np.zeros_like(q_out)
             load_out = np.empty((frequency.size, nx), dtype=complex)
-        norm = b.modes.norm
-        rows = None  # line_block's weighted rows, one buffer for the pass
-        for sl, parts in b.class_solutions(frequency, b.line_rhs):
+        rhs = b.line_rhs
+        for sl, parts in b.class_solutions(frequency, rhs):
             retained = np.zeros((sl.stop - sl.start, nx, nx), dtype=complex)
-            for idx, cols, gamma, s_c in parts:
-                if rows is None or rows.size < gamma.size:
-                    rows = np.empty(max(g.size for _, _, g, _ in parts), dtype=complex)
-                g_line = b.line_block(idx, cols, gamma, rows)
-                retained[:, cols[:, None], cols[None, :]] += g_line @ s_c
+            q_parts = []
+            for idx, cols, gamma, s_c, p in parts:
+                q_c = b.class_displacements(idx, cols, gamma, s_c, p, rhs)
+                retained[:, cols[:, None], cols[None, :]] += rhs[np.ix_(idx, cols)].T[None] @ q_c
+                q_parts.append(q_c)
             h[sl] = b.add_line_residual(frequency[sl], retained)
             if x_load is not None:
                 load = self._couple(frequency[sl], spread[sl], h[sl])  # (chunk, nx, 1)
-                for idx, cols, gamma, s_c in parts:
-                    s_l = s_c @ load[:, cols]  # (chunk, nc, 1)
-                    s_out[sl, idx] = s_l[:, :, 0]
-                    q_out[sl, idx] = (gamma @ s_l)[:, :, 0] / norm[idx][None, :]
+                for (idx, cols, _, s_c, _), q_c in zip(parts, q_parts, strict=True):
+                    s_out[sl, idx] = (s_c @ load[:, cols])[:, :, 0]
+                    q_out[sl, idx] = (q_c @ load[:, cols])[:, :, 0]
                 load_out[sl] = load[:, :, 0]
         return h, q_out, s_out, load_out
 

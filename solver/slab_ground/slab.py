@@ -64,6 +64,9 @@ UNIT_CACHE_FREQUENCIES = 16
 #: mobilities are summed panel by panel instead (``mobility.mobility_by_panel``)
 OVERLAP_BYTES_KEPT = 1e9
 PANEL_SUM_FREQUENCIES = 64
+#: below this relative size of ``F - M s`` a mode's displacement is taken as
+#: ``Gamma s / M`` (:meth:`SlabGround.class_displacements`), not from the difference
+CANCELLATION = 1.0 / 16.0
 #: frequencies whose mobilities' real products (``mobility.weighted_products``) are formed
 #: at once on the kept overlaps (whole chunks of ``Discretisation.frequency_chunk``)
 PRODUCT_FREQUENCIES = 64
@@ -395,7 +398,7 @@ class SlabGround:
             nf = sl.stop - sl.start
             q = np.zeros((nf, self.modes.count, rhs.shape[1]), dtype=complex)
             s = np.zeros_like(q)
-            for idx, cols, gamma, s_c in parts:
+            for idx, cols, gamma, s_c, _ in parts:
                 block = _block(idx, cols)
                 s[block] = s_c
                 q[block] = (gamma @ s_c) / norm[idx][None, :, None]
@@ -404,10 +407,11 @@ class SlabGround:
     def class_solutions(self, frequency: np.ndarray, rhs: np.ndarray):
         """Yield ``(slice, parts)`` per frequency chunk of eq. (1) for the modal loads
         ``rhs`` (nm, nr): per parity class solved with a nonzero load, ``(idx, cols,
-        gamma, s_c)``, its modes ``idx``, the load columns ``cols`` that reach it, its
-        mobilities ``Gamma`` (chunk, nc, nc) [m^5/N] and traction coefficients ``s_c``
-        (chunk, nc, ncols) [Pa per unit rhs] (``q_c = Gamma s_c / M``). A short grid
-        summed panel by panel (:meth:`_panel_sum`) is one chunk.
+        gamma, s_c, p)``, its modes ``idx``, the load columns ``cols`` that reach it, its
+        mobilities ``Gamma`` (chunk, nc, nc) [m^5/N], traction coefficients ``s_c``
+        (chunk, nc, ncols) [Pa per unit rhs] (``q_c = Gamma s_c / M``) and the plate
+        terms ``p`` (chunk, nc) [N/m^3]. A short grid summed panel by panel
+        (:meth:`_panel_sum`) is one chunk.
         """
         norm = self.modes.norm
         kk4 = self.modes.wavenumber**4
@@ -457,31 +461,32 @@ class SlabGround:
                 np.multiply(p[:, :, None], gamma, out=mat)
                 mat.reshape(f.size, -1)[:, :: idx.size + 1] += norm[idx][None, :]  # diagonal
                 b = np.broadcast_to(rhs[np.ix_(idx, cols)], (f.size, idx.size, cols.size))
-                parts.append((idx, cols, gamma, np.linalg.solve(mat, b)))
+                parts.append((idx, cols, gamma, np.linalg.solve(mat, b), p))
             yield slice(start, start + f.size), parts
 
-    def line_block(
-        self, idx: np.ndarray, cols: np.ndarray, gamma: np.ndarray, out: np.ndarray | None = None
-    ) -> np.ndarray:
-        """``G = R_c^T M^-1 Gamma`` (chunk, ncols, nc) [m^3/N] of a parity class (modes
-        ``idx``, line loads ``cols``, :meth:`class_solutions`), so that its part of the
-        line modal receptance is ``H[cols, cols] = G s_c`` (``R`` the unit x-mode line
-        loads :attr:`line_rhs`, ``H = R^T q``, ``q_c = Gamma s_c / M``). Each row of ``R``
-        has one nonzero, at the mode's own n: row ``n`` of ``G`` is the sum of the rows
-        ``Y_mi(y_R) / M_i Gamma_i`` of the class's modes with ``n_i = n`` (contiguous, the
-        truncation's order), ``nc^2`` operations instead of the ``nc^2 ncols`` of
-        ``Gamma s_c`` first. ``out``: a flat complex buffer of at least ``gamma.size`` for
-        the weighted rows (else a new array)."""
-        n = self.modes.n[idx]
-        weight = (self.line_rhs[idx, n] / self.modes.norm[idx])[None, :, None]
-        rows = np.empty_like(gamma) if out is None else out[: gamma.size].reshape(gamma.shape)
-        np.multiply(gamma, weight, out=rows)
-        if np.any(np.diff(n) < 0):  # not grouped by n: the dense product
-            pick = (cols[:, None] == n[None, :]).astype(float)  # (ncols, nc)
-            return pick[None] @ rows
-        groups, starts = np.unique(n, return_index=True)
-        summed = np.add.reduceat(rows, starts, axis=1)  # (chunk, ngroups, nc)
-        return summed[:, np.searchsorted(groups, cols)]
+    def class_displacements(
+        self, idx: np.ndarray, cols: np.ndarray, gamma: np.ndarray, s_c: np.ndarray,
+        p: np.ndarray, rhs: np.ndarray,
+    ) -> np.ndarray:  # fmt: skip
+        """``q_c = Gamma s_c / M`` (chunk, nc, ncols) [m per unit rhs] of a parity class
+        (:meth:`class_solutions`' parts, ``rhs`` its loads (nm, nr)) from eq. (1)'s plate
+        rows themselves, ``M p q = F - M s``: ``q = (F - M s) / (M p)``, ``O(nc ncols)``
+        instead of the ``O(nc^2 ncols)`` of the product. Where that difference cancels
+        (``|F - M s| < CANCELLATION (|F| + |M s|)``: the ground carries the load, a
+        mode of small ``|p|`` at low frequency) or ``p = 0`` (the rigid mode at 0 Hz), the
+        mode's row is ``Gamma s_c / M`` as before; so every entry is within
+        ``~eps / CANCELLATION`` of the product's (round-off)."""
+        norm = self.modes.norm[idx]
+        load = rhs[np.ix_(idx, cols)][None]  # (1, nc, ncols)
+        ms = norm[None, :, None] * s_c
+        diff = load - ms
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = diff / (p * norm[None, :])[:, :, None]
+        cancels = np.abs(diff) < CANCELLATION * (np.abs(load) + np.abs(ms))
+        rows = np.flatnonzero(np.any(cancels & (load != 0), axis=(0, 2)) | np.any(p == 0, axis=0))
+        if rows.size:
+            q[:, rows] = (gamma[:, rows] @ s_c) / norm[rows][None, :, None]
+        return q
 
     def point_receptance(self, frequency: np.ndarray, x: float, y: float) -> np.ndarray:
         """Slab displacement at (x, y) per unit vertical point force there [m/N], (nf,)."""

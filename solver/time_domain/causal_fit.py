@@ -64,6 +64,8 @@ GAIN_LIMIT = 200.0
 #: loss angle [rad] at a tenth of the band's lowest frequency above which a receptance
 #: counts as hysteretic (a rail's or slab's own loss factor of 0.01-0.02 does not)
 HYSTERETIC_ANGLE = 0.03
+#: relative difference of two positions' fit errors taken as a tie (round-off) [-]
+WORST_TIE = 1e-9
 #: passivity re-weighting: tolerated ``Im H_d / max |H|``, row weight (times the largest
 #: fit weight), rounds
 PASSIVITY_TOLERANCE, PASSIVITY_WEIGHT, PASSIVITY_ITERATIONS = 1e-4, 10.0, 6
@@ -133,9 +135,12 @@ class TrackFit:
 
     @property
     def worst_position(self) -> float:
-        """The kernel position [m] whose point receptance fits worst."""
+        """The kernel position [m] whose point receptance fits worst; of positions whose
+        errors agree within ``WORST_TIE`` (a symmetric track's mirrored positions, equal
+        to round-off) the largest, so that round-off does not pick between them."""
         err = point_error(self.discrete, self.band, self.exact[self.in_band])
-        return float(self.positions[int(np.argmax(err))])
+        tied = err >= np.max(err) * (1.0 - WORST_TIE)
+        return float(np.max(self.positions[tied]))
 
 
 def loss_angle_test(low: complex, band: complex) -> bool:
