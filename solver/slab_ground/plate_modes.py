@@ -53,9 +53,11 @@ def mode_transform_1d(n: np.ndarray, length: float, k: np.ndarray) -> np.ndarray
     odd = n % 2 == 1
     out = np.empty((n.size,) + k.shape)
     denominator = (a * a)[None] - b * b  # (a - b)(a + b)
+    # each mode's numerator row (even: L a sin a, odd: L a cos a) gathered, then one
+    # division over all modes (the same quotients as dividing the two parities apart)
+    numerators = np.stack([length * a * np.sin(a), length * a * np.cos(a)])
     with np.errstate(divide="ignore", invalid="ignore"):  # the nodes are replaced below
-        out[~odd] = (length * a * np.sin(a))[None] / denominator[~odd]
-        out[odd] = (length * a * np.cos(a))[None] / denominator[odd]
+        np.divide(np.take(numerators, odd.astype(np.intp), axis=0), denominator, out=out)
     # |a -+ b| < NEAR_NODE implies |a^2 - b^2| < NEAR_NODE (|a| + b)
     near = np.nonzero(np.abs(denominator) < NEAR_NODE * (np.abs(a)[None] + b + NEAR_NODE))
     if near[0].size:
