@@ -130,22 +130,36 @@ class SlabOnGround:
 
     def _line_pass(self, frequency: np.ndarray, x_load: float | None):
         """H (nf, nx, nx) (the omitted modes' part included) and, for a unit rail force at
-        ``x_load``, q and s (nf, nm) and its x-mode line loads (nf, nx)."""
+        ``x_load``, q and s (nf, nm) and its x-mode line loads (nf, nx).
+
+        Per parity class (``SlabGround.class_solutions``) the unit line loads' ``q_c``
+        from the plate rows of eq. (1) (``SlabGround.class_displacements``, not the
+        ``nc^2 ncols`` product ``Gamma s_c / M``), ``H[cols, cols] += R_c^T q_c`` and, for
+        the rail force's line loads ``l``, ``s = s_c l[cols]``, ``q = q_c l[cols]``."""
         b = self.base
-        h = np.empty((frequency.size, b.n_values.size, b.n_values.size), dtype=complex)
+        nx = b.n_values.size
+        h = np.empty((frequency.size, nx, nx), dtype=complex)
         q_out = s_out = load_out = None
         if x_load is not None:
             spread = self._spread(frequency, np.array([float(x_load)]))  # (nf, nx, 1)
-            q_out = np.empty((frequency.size, b.modes.count), dtype=complex)
-            s_out = np.empty_like(q_out)
-            load_out = np.empty((frequency.size, b.n_values.size), dtype=complex)
-        for sl, q, s in b.solve_chunks(frequency, b.line_rhs):
-            h[sl] = b.add_line_residual(frequency[sl], b.line_rhs.T[None] @ q)
+            q_out = np.zeros((frequency.size, b.modes.count), dtype=complex)
+            s_out = np.zeros_like(q_out)
+            load_out = np.empty((frequency.size, nx), dtype=complex)
+        rhs = b.line_rhs
+        for sl, parts in b.class_solutions(frequency, rhs):
+            retained = np.zeros((sl.stop - sl.start, nx, nx), dtype=complex)
+            q_parts = []
+            for idx, cols, gamma, s_c, p in parts:
+                q_c = b.class_displacements(idx, cols, gamma, s_c, p, rhs)
+                retained[:, cols[:, None], cols[None, :]] += rhs[np.ix_(idx, cols)].T[None] @ q_c
+                q_parts.append(q_c)
+            h[sl] = b.add_line_residual(frequency[sl], retained)
             if x_load is not None:
-                load = self._couple(frequency[sl], spread[sl], h[sl])[:, :, 0]
-                q_out[sl] = (q @ load[:, :, None])[:, :, 0]
-                s_out[sl] = (s @ load[:, :, None])[:, :, 0]
-                load_out[sl] = load
+                load = self._couple(frequency[sl], spread[sl], h[sl])  # (chunk, nx, 1)
+                for (idx, cols, _, s_c, _), q_c in zip(parts, q_parts, strict=True):
+                    s_out[sl, idx] = (s_c @ load[:, cols])[:, :, 0]
+                    q_out[sl, idx] = (q_c @ load[:, cols])[:, :, 0]
+                load_out[sl] = load[:, :, 0]
         return h, q_out, s_out, load_out
 
     def _couple(self, frequency: np.ndarray, spread: np.ndarray, h: np.ndarray) -> np.ndarray:

@@ -64,6 +64,9 @@ UNIT_CACHE_FREQUENCIES = 16
 #: mobilities are summed panel by panel instead (``mobility.mobility_by_panel``)
 OVERLAP_BYTES_KEPT = 1e9
 PANEL_SUM_FREQUENCIES = 64
+#: below this relative size of ``F - M s`` a mode's displacement is taken as
+#: ``Gamma s / M`` (:meth:`SlabGround.class_displacements`), not from the difference
+CANCELLATION = 1.0 / 16.0
 #: frequencies whose mobilities' real products (``mobility.weighted_products``) are formed
 #: at once on the kept overlaps (whole chunks of ``Discretisation.frequency_chunk``)
 PRODUCT_FREQUENCIES = 64
@@ -388,7 +391,27 @@ class SlabGround:
 
         ``q`` plate modal displacements [m/N per unit rhs], ``s`` traction coefficients
         [Pa per unit rhs], both (chunk, nm, nr); eq. (1). A short grid summed panel by
-        panel (:meth:`_panel_sum`) is one chunk.
+        panel (:meth:`_panel_sum`) is one chunk. The blocks of :meth:`class_solutions`.
+        """
+        norm = self.modes.norm
+        for sl, parts in self.class_solutions(frequency, rhs):
+            nf = sl.stop - sl.start
+            q = np.zeros((nf, self.modes.count, rhs.shape[1]), dtype=complex)
+            s = np.zeros_like(q)
+            for idx, cols, gamma, s_c, _ in parts:
+                block = _block(idx, cols)
+                s[block] = s_c
+                q[block] = (gamma @ s_c) / norm[idx][None, :, None]
+            yield sl, q, s
+
+    def class_solutions(self, frequency: np.ndarray, rhs: np.ndarray):
+        """Yield ``(slice, parts)`` per frequency chunk of eq. (1) for the modal loads
+        ``rhs`` (nm, nr): per parity class solved with a nonzero load, ``(idx, cols,
+        gamma, s_c, p)``, its modes ``idx``, the load columns ``cols`` that reach it, its
+        mobilities ``Gamma`` (chunk, nc, nc) [m^5/N], traction coefficients ``s_c``
+        (chunk, nc, ncols) [Pa per unit rhs] (``q_c = Gamma s_c / M``) and the plate
+        terms ``p`` (chunk, nc) [N/m^3]. A short grid summed panel by panel
+        (:meth:`_panel_sum`) is one chunk.
         """
         norm = self.modes.norm
         kk4 = self.modes.wavenumber**4
@@ -400,6 +423,18 @@ class SlabGround:
         # chunks), each chunk's and class's Gamma unpacked from them when it is solved
         span = step * max(1, PRODUCT_FREQUENCIES // step)
         held, products, gammas = slice(0, 0), [], []
+        # flat buffers kept over the chunks (each class's Gamma, one system matrix, the
+        # packed values): the same values as new arrays, without faulting in tens of
+        # megabytes of fresh temporaries per chunk and class; a chunk's Gamma is valid
+        # until the next chunk is asked for
+        sizes = [c.size for c in self.modes.classes]
+        rows_max = min(step, frequency.size)
+        kept: list[np.ndarray | None] = [None] * len(sizes)
+        work = None
+        if not panel:
+            kept = [np.empty(rows_max * n * n, dtype=complex) for n in sizes]
+            work = np.empty(rows_max * max(sizes) * (max(sizes) + 1) // 2, dtype=complex)
+        system = np.empty(rows_max * max(sizes) ** 2, dtype=complex)
         for start in range(0, frequency.size, step):
             f = frequency[start : start + step]
             omega2 = (2.0 * np.pi * f) ** 2
@@ -410,24 +445,48 @@ class SlabGround:
                 held = slice(start, min(frequency.size, start + span))
                 products = weighted_products(self._weights(frequency[held]), self.overlaps)
             rows = slice(start - held.start, start - held.start + f.size)
-            q = np.zeros((f.size, self.modes.count, rhs.shape[1]), dtype=complex)
-            s = np.zeros_like(q)
+            parts = []
             for c, (idx, solved) in enumerate(zip(self.modes.classes, self._solved, strict=True)):
                 if idx.size == 0 or not solved or (panel and gammas[c] is None):
                     continue
                 cols = np.flatnonzero(np.any(rhs[idx] != 0, axis=0))
                 if cols.size == 0:
                     continue
-                gamma = gammas[c] if panel else unpack_products(products[c], rows)
+                if panel:
+                    gamma = gammas[c]
+                else:
+                    gamma = unpack_products(products[c], rows, kept[c], work)
                 p = plate * kk4[idx][None, :] - self.mass_per_area * omega2[:, None]
-                mat = p[:, :, None] * gamma
+                mat = system[: gamma.size].reshape(gamma.shape)
+                np.multiply(p[:, :, None], gamma, out=mat)
                 mat.reshape(f.size, -1)[:, :: idx.size + 1] += norm[idx][None, :]  # diagonal
                 b = np.broadcast_to(rhs[np.ix_(idx, cols)], (f.size, idx.size, cols.size))
-                s_c = np.linalg.solve(mat, b)
-                block = _block(idx, cols)
-                s[block] = s_c
-                q[block] = (gamma @ s_c) / norm[idx][None, :, None]
-            yield slice(start, start + f.size), q, s
+                parts.append((idx, cols, gamma, np.linalg.solve(mat, b), p))
+            yield slice(start, start + f.size), parts
+
+    def class_displacements(
+        self, idx: np.ndarray, cols: np.ndarray, gamma: np.ndarray, s_c: np.ndarray,
+        p: np.ndarray, rhs: np.ndarray,
+    ) -> np.ndarray:  # fmt: skip
+        """``q_c = Gamma s_c / M`` (chunk, nc, ncols) [m per unit rhs] of a parity class
+        (:meth:`class_solutions`' parts, ``rhs`` its loads (nm, nr)) from eq. (1)'s plate
+        rows themselves, ``M p q = F - M s``: ``q = (F - M s) / (M p)``, ``O(nc ncols)``
+        instead of the ``O(nc^2 ncols)`` of the product. Where that difference cancels
+        (``|F - M s| < CANCELLATION (|F| + |M s|)``: the ground carries the load, a
+        mode of small ``|p|`` at low frequency) or ``p = 0`` (the rigid mode at 0 Hz), the
+        mode's row is ``Gamma s_c / M`` as before; so every entry is within
+        ``~eps / CANCELLATION`` of the product's (round-off)."""
+        norm = self.modes.norm[idx]
+        load = rhs[np.ix_(idx, cols)][None]  # (1, nc, ncols)
+        ms = norm[None, :, None] * s_c
+        diff = load - ms
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = diff / (p * norm[None, :])[:, :, None]
+        cancels = np.abs(diff) < CANCELLATION * (np.abs(load) + np.abs(ms))
+        rows = np.flatnonzero(np.any(cancels & (load != 0), axis=(0, 2)) | np.any(p == 0, axis=0))
+        if rows.size:
+            q[:, rows] = (gamma[:, rows] @ s_c) / norm[rows][None, :, None]
+        return q
 
     def point_receptance(self, frequency: np.ndarray, x: float, y: float) -> np.ndarray:
         """Slab displacement at (x, y) per unit vertical point force there [m/N], (nf,)."""
