@@ -22,7 +22,7 @@ import uuid
 import numpy as np
 import pytest
 
-from tests.conftest import load_raw
+from tests.conftest import count_cpu_of_family, load_raw
 from tests.service import Service, light_scenario, wait_for
 
 
@@ -273,6 +273,7 @@ def test_the_worker_does_not_outlive_a_killed_server(tmp_path):
         workers = _children(svc.proc.pid)
         assert workers, "serve started no worker"
         family = workers + [c for w in workers for c in _children(w)]
+        count_cpu_of_family(svc.proc.pid)  # its orphans' CPU (--durations-cpu)
         os.kill(svc.proc.pid, signal.SIGKILL)
         svc.proc.wait()
         deadline = time.monotonic() + 15

@@ -16,6 +16,7 @@ import uuid
 
 import pytest
 
+from tests.conftest import count_cpu_of_family
 from tests.service import Service, light_scenario, wait_for
 
 #: what the worker writes when serve stops it (Celery's warm shutdown)
@@ -71,6 +72,9 @@ def test_a_dead_worker_is_restarted_and_jobs_still_run(embedded_service):
     here): the worker is killed with its pool and the service runs jobs again."""
     svc = embedded_service
     (worker,) = _workers(svc.proc.pid)
+    # its pool children, orphaned by the kill, never reach a reaper of this process's
+    # tree: their CPU (the session's jobs so far) is counted now (--durations-cpu)
+    count_cpu_of_family(worker)
     os.killpg(worker, signal.SIGKILL)  # the worker and its pool, as on a crash
     new = _wait(lambda: [p for p in _workers(svc.proc.pid) if p != worker], 30,
                 "no new worker")  # fmt: skip
