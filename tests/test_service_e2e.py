@@ -53,11 +53,11 @@ def redis_postgres_service(tmp_path_factory):
     scope="module",
     params=[
         "embedded",
-        # its tests run one after another in the xdist group "redis" (~40 s of CPU with
-        # the service's start): slow(cpu_s) weighs the group for scheduling
+        # its tests run one after another in the xdist group "redis" (~8 s of CPU with
+        # the service's start, session 13): slow(cpu_s) weighs the group for scheduling
         pytest.param(
             "redis_postgres",
-            marks=[pytest.mark.redis, pytest.mark.postgres, pytest.mark.slow(cpu_s=10.0)],
+            marks=[pytest.mark.redis, pytest.mark.postgres, pytest.mark.slow(cpu_s=2.0)],
         ),
     ],
 )
@@ -179,13 +179,16 @@ def checker():
 
 
 #: CPU of each shared scenario's test [s], for scheduling only: the costliest start first
-#: (tests/conftest.py). Measured with `pytest --durations-cpu=0` on main 58623a7
-#: (session 7, warm numba cache, load ~1.5)
+#: (tests/conftest.py). Measured with `pytest --durations-cpu=0` in `make test` on main
+#: 3b05116 (session 13, warm numba cache, load ~2.5)
 SCENARIO_CPU_S = {
-    "tram_slab_stiff_ground_stiff_pad": 44.3,
-    "tram_slab_soft_ground": 44.8,
-    "slab_track_flat_300kmh": 12.1,
-    "ballasted_flat_300kmh": 5.3,
+    "tram_slab_soft_ground": 20.8,
+    "tram_slab_stiff_ground_stiff_pad": 18.9,
+    "slab_track_flat_300kmh": 5.1,
+    "ballasted_flat_300kmh": 2.2,
+    "ballasted_two_layer_continuous": 1.9,
+    "metro_slab_resilient_wheel": 0.3,
+    "metro_slab_steel_wheel": 0.3,
 }
 
 

@@ -120,7 +120,7 @@ def test_static_equilibrium_deflection():
     np.testing.assert_allclose(result.series[0].values, P0, rtol=1e-9)
 
 
-@pytest.mark.slow(cpu_s=3.9)
+@pytest.mark.slow(cpu_s=0.3)
 def test_static_equilibrium_on_discrete_supports():
     """Standing wheel midway between two sleepers (x = 0.3 m; the leading wheel starts at
     a sleeper, so the run starts 0.3 m on): the static deflection is the discrete track's
@@ -181,7 +181,7 @@ def discrete_run():
     return sc, track, vehicle, prepare(sc, track, vehicle)
 
 
-@pytest.mark.slow(cpu_s=7.7)  # the fixture's CPU: the group's scheduling weight
+@pytest.mark.slow(cpu_s=1.2)  # the fixture's CPU: the group's scheduling weight
 def test_sleeper_passing_frequency_in_force(discrete_run):
     """A smooth wheel on discrete supports: the force spectrum shows the sleeper-passing
     frequency ``v / a`` = 50 Hz and its harmonic (parametric excitation; Grassie et al.

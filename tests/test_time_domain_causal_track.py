@@ -365,6 +365,7 @@ def on_ground():
     return schema.solver_scenario(schema.validate(doc).to_si())
 
 
+@pytest.mark.slow(cpu_s=4.2)
 def test_time_domain_runs_on_the_coupled_track(on_ground):
     """Issue 9: the time domain of a track on the ground integrates the coupled track
     (no rigid-base fallback): its causal model fits the coupled point receptance within

@@ -123,7 +123,7 @@ def test_a_wheel_off_the_leading_wheels_grid_reads_the_roughness_itself():
 
 
 @METRO_FITS
-@pytest.mark.slow(cpu_s=4)
+@pytest.mark.slow(cpu_s=1.6)
 def test_metro_half_car_at_its_speed_matches_frequency_domain():
     """The metro half car (wheels at 0, 2.5, 15.7, 18.2 m) at the scenario's 70 km/h on
     its slab track with causal damping: every wheel within 1 % of the moving-frame
@@ -132,7 +132,7 @@ def test_metro_half_car_at_its_speed_matches_frequency_domain():
     assert np.max(_moving_error("metro_slab_steel_wheel")) < 0.01
 
 
-@pytest.mark.slow(cpu_s=4)
+@pytest.mark.slow(cpu_s=1.4)
 def test_one_wheel_on_the_two_layer_track_at_its_speed_matches_frequency_domain():
     """One 600 kg wheelset at the scenario's 100 km/h on the two-layer ballasted track
     (Timoshenko rail, pads eta 0.25, ballast eta 1.0) with causal damping: within 1 %
@@ -143,7 +143,7 @@ def test_one_wheel_on_the_two_layer_track_at_its_speed_matches_frequency_domain(
 
 
 @TWO_LAYER_FITS
-@pytest.mark.slow(cpu_s=13)
+@pytest.mark.slow(cpu_s=3.8)
 def test_four_wheels_on_the_two_layer_track_slowly_match_frequency_domain():
     """Four wheelsets (0, 2.5, 12, 14.5 m) at 2 m/s on the two-layer track, causal
     damping: within 1 % (0.31 % measured; main 9.8 % at 2 kHz, its 40-pole transfers 12-
@@ -152,7 +152,7 @@ def test_four_wheels_on_the_two_layer_track_slowly_match_frequency_domain():
 
 
 @TWO_LAYER_FITS
-@pytest.mark.slow(cpu_s=29)
+@pytest.mark.slow(cpu_s=5.1)
 def test_four_wheels_on_the_two_layer_track_at_its_speed_match_frequency_domain():
     """Four wheelsets at the scenario's 100 km/h on the two-layer track, causal damping:
     within 1 % (0.44 % measured)."""
@@ -179,8 +179,8 @@ def test_wheels_on_the_ballasted_sleepers_match_frequency_domain(n_wheels):
 @pytest.mark.parametrize(
     "n_wheels",
     [
-        pytest.param(2, marks=pytest.mark.slow(cpu_s=4)),
-        pytest.param(4, marks=pytest.mark.slow(cpu_s=12)),
+        pytest.param(2, marks=pytest.mark.slow(cpu_s=1.6)),
+        pytest.param(4, marks=pytest.mark.slow(cpu_s=6.9)),
     ],
 )
 def test_wheels_on_the_slab_track_sleepers_match_frequency_domain(n_wheels):

@@ -61,7 +61,7 @@ def _dynamic_rms(result, p0=75e3):
 
 
 @reads_runs
-@pytest.mark.slow(cpu_s=9.3)  # the fixture's CPU: the group's scheduling weight
+@pytest.mark.slow(cpu_s=1.2)  # the fixture's CPU: the group's scheduling weight
 def test_norm_over_hertz_is_the_contact_filter(runs):
     a = runs["norm"].summary["norm_hertz_semi_axes_m"][0]
     h = abs(float(amplitude_filter(2 * np.pi / WAVELENGTH, a)))
@@ -96,7 +96,7 @@ def test_frequency_domain_contact_filter_lowers_the_force_by_the_filter(runs):
 
 
 @reads_runs
-@pytest.mark.slow(cpu_s=4.0)
+@pytest.mark.slow(cpu_s=0.3)
 def test_smooth_norm_rests_on_the_static_load():
     with remembered(FITS):
         result = run(_scenario("norm", roughness=False))

@@ -30,7 +30,7 @@ from solver.vehicle import build_vehicle  # noqa: E402
 
 # one xdist worker (the prepared runs below are shared); 26 s of CPU for the module's
 # nine tests in one process (load ~5), for the scheduling of the costliest first
-pytestmark = [pytest.mark.xdist_group("test_time_domain_scenarios"), pytest.mark.slow(cpu_s=2.9)]
+pytestmark = [pytest.mark.xdist_group("test_time_domain_scenarios"), pytest.mark.slow(cpu_s=0.9)]
 
 FS = 25e3
 RUN = 10.0  # [m]
