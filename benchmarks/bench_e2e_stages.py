@@ -1,11 +1,13 @@
 """Where the CPU time of ``railvib run`` goes for a time-domain scenario (issue 11).
 
-    .venv/bin/python benchmarks/bench_e2e_stages.py [--long] [--repeat N] TREE [TREE ...]
+    .venv/bin/python benchmarks/bench_e2e_stages.py [--long] [--repeat N] [--scenario NAME]
+        TREE [TREE ...]
 
 e.g. ``/work/main /work/wt-e2e``: before and after in one run. Each tree in turn, in a
 child process of that tree's ``.venv`` importing its ``app`` and ``solver``
 (``--child TREE SCENARIO``), runs ``railvib run ballasted_flat_300kmh.json`` (``--long``:
-over 333.33 m, 2 x 10^5 steps, as :mod:`bench_time_domain`'s end-to-end figure) with the
+over 333.33 m, 2 x 10^5 steps, as :mod:`bench_time_domain`'s end-to-end figure; ``--scenario
+NAME``: another shared scenario, e.g. ``slab_track_flat_300kmh``) with the
 model chain's parts wrapped by CPU timers (``time.process_time``, user + system of the
 process): the imports before the chain and the scenario's validation, the causal fit
 (``fit_track``: vector fitting), the moving kernels (``fitted_kernel_family``, with the
@@ -100,10 +102,10 @@ def child(tree: str, scenario: str) -> None:
     print(json.dumps(spent))
 
 
-def _long_scenario() -> str:
-    doc = json.loads((SCENARIOS / "ballasted_flat_300kmh.json").read_text())
+def _long_scenario(name: str) -> str:
+    doc = json.loads((SCENARIOS / f"{name}.json").read_text())
     doc["analysis"]["time_domain"]["track_length"] = "333.33 m"
-    path = Path(tempfile.mkdtemp()) / "ballasted_flat_300kmh_long.json"
+    path = Path(tempfile.mkdtemp()) / f"{name}_long.json"
     path.write_text(json.dumps(doc))
     return str(path)
 
@@ -115,9 +117,10 @@ def main() -> None:
     args = sys.argv[1:]
     long = "--long" in args
     repeat = int(args[args.index("--repeat") + 1]) if "--repeat" in args else 3
+    name = args[args.index("--scenario") + 1] if "--scenario" in args else "ballasted_flat_300kmh"
     trees = [t for i, t in enumerate(args) if not t.startswith("--")
-             and (i == 0 or args[i - 1] != "--repeat")]  # fmt: skip
-    scenario = _long_scenario() if long else str(SCENARIOS / "ballasted_flat_300kmh.json")
+             and (i == 0 or args[i - 1] not in ("--repeat", "--scenario"))]  # fmt: skip
+    scenario = _long_scenario(name) if long else str(SCENARIOS / f"{name}.json")
     rows: list[dict[str, float]] = [{} for _ in trees]
     for _ in range(repeat):  # the trees in turn, each part's least CPU time over the rounds
         for row, tree in zip(rows, trees, strict=True):
@@ -128,7 +131,7 @@ def main() -> None:
             ).stdout  # fmt: skip
             for key, value in json.loads(out.strip().splitlines()[-1]).items():
                 row[key] = min(row.get(key, float("inf")), value)
-    print(f"railvib run ballasted_flat_300kmh{' over 333.33 m' if long else ''}: CPU s, "
+    print(f"railvib run {name}{' over 333.33 m' if long else ''}: CPU s, "
           f"least of {repeat} runs each")  # fmt: skip
     print(f"{'part':<34}" + "".join(f"{Path(t).name:>12}" for t in trees))
     labels = [("imports (before the run)", 0)] + [(p[0], p[3]) for p in PARTS]
