@@ -253,3 +253,34 @@ def test_remembered_fits_are_the_fits_and_skip_the_relocations(monkeypatch):
     with vf.remembered(store):
         vf.vector_fit_poles(f, h, 4, iterations=1)
     assert len(store) == 2
+
+
+def test_responses_of_one_weight_apart_share_its_reflectors_bit_for_bit(monkeypatch):
+    """relocate_poles factors the left block of a weight once for all its responses, also
+    where other weights' responses stand between them (fit_track's refit at speed:
+    [w0, w1, w2, w3, w0, w0, w0, w0]), and its poles are those of dgeqrf per response
+    bit for bit."""
+    import solver.time_domain.vector_fit as vf
+    from solver.time_domain import householder
+
+    assert householder.agrees()
+    f = np.linspace(1.0, 2000.0, 300)
+    true = PoleResidueModel(POLES, RESIDUES, np.array([1e-3]))
+    h = true(f)[:, 0]
+    rng = np.random.default_rng(11)
+    response = np.column_stack([h * (1.0 + 0.1 * rng.standard_normal(f.size)) for _ in range(4)])
+    w_a, w_b = 1.0 / np.abs(h), 1.0 / np.abs(h) ** 0.5
+    weight = np.column_stack([w_a, w_b, w_a, w_a])  # w_a three times, not adjacent
+    poles = vf.starting_poles(f[0], f[-1], 20)  # 40 poles: SHARED_POLES
+    built, triangles = [], []
+    real_init, real_triangle = householder.SharedLeft.__init__, householder.SharedLeft.triangle
+    monkeypatch.setattr(householder.SharedLeft, "__init__",
+                        lambda s, *a: built.append(1) or real_init(s, *a))  # fmt: skip
+    monkeypatch.setattr(householder.SharedLeft, "triangle",
+                        lambda s, *a: triangles.append(1) or real_triangle(s, *a))  # fmt: skip
+    shared = vf.relocate_poles(f, response, weight, poles, constant=False)
+    assert (len(built), len(triangles)) == (1, 3)  # w_a's reflectors once, for 3 responses
+    monkeypatch.setattr(vf, "SHARED_POLES", 10**6)  # dgeqrf of every response
+    alone = vf.relocate_poles(f, response, weight, poles, constant=False)
+    assert len(built) == 1
+    assert np.array_equal(shared, alone)

@@ -179,10 +179,17 @@ def relocate_poles(
     # responses of one weight and applied to each one's right block: the same operations
     # in the same order (householder.SharedLeft: R22 bit for bit), the left block's own
     # updates once instead of per response (60 poles: 5.1 ms per response, 4.2 ms and
-    # 1.6 ms once, 1966 rows)
+    # 1.6 ms once, 1966 rows). The responses of one weight need not be adjacent:
+    # fit_track's transfers share the first point's weight, after the other points' own
+    # (its refit at speed: weights [w0, w1, w2, w3, w0, w0, w0, w0]); the reflectors of
+    # w0 are made for the first response and kept for the transfers (the rows and their
+    # order unchanged)
     n_col = offs + n + 1
     shared = (n >= SHARED_POLES and n_col <= householder.UNBLOCKED_COLUMNS
               and householder.agrees())  # fmt: skip
+    owner = _weight_owners(weight)  # each response's first response of its weight
+    counts = np.bincount(owner, minlength=n_resp)
+    kept: dict[int, householder.SharedLeft] = {}  # the shared weights' reflectors, by owner
     left = np.empty((2 * nf, offs))
     right = np.empty((2 * nf, n + 1))
     left_f = np.empty((2 * nf, offs), order="F")
@@ -193,7 +200,10 @@ def relocate_poles(
     reflectors = None
     for m in range(n_resp):
         w = weight[:, m][:, None]
-        if w_left is None or not np.array_equal(w, w_left):
+        if owner[m] in kept:  # a later response of a weight whose reflectors are made
+            reflectors = kept[owner[m]]
+            w_left = None  # left_f no longer this weight's block: made anew when needed
+        elif w_left is None or not np.array_equal(w, w_left):
             w_left = w
             _put(left, 0, w * phi)
             if constant:
@@ -201,12 +211,10 @@ def relocate_poles(
             left_norms = np.linalg.norm(left, axis=0)
             left_norms[left_norms == 0.0] = 1.0
             np.divide(left, left_norms, out=left_f)
-            group = 1  # the responses from m on with this weight
-            while m + group < n_resp and np.array_equal(weight[:, m + group], weight[:, m]):
-                group += 1
             reflectors = None
-            if shared and group >= SHARED_RESPONSES:
+            if shared and counts[owner[m]] >= SHARED_RESPONSES:
                 reflectors = householder.SharedLeft(left_f, n + 1)
+                kept[int(owner[m])] = reflectors
         h = response[:, m][:, None]
         wh = -w * h
         _put(right, 0, wh * phi)
@@ -249,6 +257,18 @@ def relocate_poles(
     zeros = np.where(zeros.real == 0.0, zeros - 1e-6 * np.abs(zeros) - 1e-9, zeros)
     r2, c2 = _split(zeros)
     return _all_poles(np.sort(r2), c2[np.argsort(c2.imag)])
+
+
+def _weight_owners(weight: np.ndarray) -> np.ndarray:
+    """For each column of ``weight`` (nf, m), the first column equal to it bit for bit
+    (itself if none before it is): the responses that share a left block."""
+    owner = np.arange(weight.shape[1])
+    for m in range(1, weight.shape[1]):
+        for j in range(m):
+            if owner[j] == j and np.array_equal(weight[:, m], weight[:, j]):
+                owner[m] = j
+                break
+    return owner
 
 
 def _geqrf(*args, **kwargs):
