@@ -255,6 +255,22 @@ def test_rail_at_the_seat_sums_the_lattice_responses(slab):
         np.testing.assert_allclose(sums(p, spec), expected, rtol=1e-10)
 
 
+def test_rail_sums_of_both_sides_are_those_of_fresh_sums_bit_for_bit(slab):
+    """The bay sums with lambda^P, rho^P kept from the bay P to the other side of the
+    seat (seat_force_blocks' order: bays from behind the seat to ahead of it, and again
+    for another wheel) are those of a fresh _rail_at_seat for each bay, bit for bit."""
+    from solver.track.seat_forces import _rail_at_seat
+
+    f = np.array([30.0, 250.0, 900.0, 2400.0])
+    lat = slab.lattice(f)
+    phases = 0.65 / 8 * np.arange(8)
+    rng = np.random.default_rng(5)
+    spec = rng.normal(size=(8, f.size)) + 1j * rng.normal(size=(8, f.size))
+    sums = _rail_at_seat(lat, phases)
+    for p in (-3, -2, 0, 2, 3, 4, -3, 3, 3, -4):
+        assert np.array_equal(sums(p, spec), _rail_at_seat(lat, phases)(p, spec)), p
+
+
 def test_slab_block_forces_of_a_harmonic_load_at_rest(slab):
     """Seats coupled by the slab (no local identity): the histories' steady state under
     ``cos(w0 t)`` at rest is the frequency-domain pad and block forces of

@@ -512,11 +512,20 @@ def _rail_at_seat(lat, phases: np.ndarray):
         .transpose(2, 1, 0)
     )  # fmt: skip
     log_lam = np.log(lat.lam)
+    # lambda^P and rho^P of a bay distance P made for the bay P to one side of the seat
+    # and kept for the bay P to the other side (a run's bays span both sides: ~2 ms of
+    # the ~10 ms of a bay's sums at 16384 frequencies), then dropped
+    other_side: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def sums(p: int, spec: np.ndarray) -> np.ndarray:
         big_p = abs(p)
-        lam_p = np.exp(big_p * log_lam)[:, None, :]  # (nf, 1, J)
-        rho_p = rho**big_p
+        if big_p in other_side:
+            lam_p, rho_p = other_side.pop(big_p)
+        else:
+            lam_p = np.exp(big_p * log_lam)[:, None, :]  # (nf, 1, J)
+            rho_p = rho**big_p
+            if big_p:
+                other_side[big_p] = (lam_p, rho_p)
         su = np.einsum("qjf,qf->jf", u, spec).T  # (nf, Jr)
         sv = np.einsum("qjf,qf->jf", v, spec).T
         if p >= 0:
