@@ -13,6 +13,8 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -144,62 +146,93 @@ def _exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True, name="parent-watch").start()
 
 
+@contextmanager
+def starting() -> Iterator[None]:
+    """No cyclic garbage collection while a long-running command starts (its imports,
+    settings, migration check), then the heap made so far frozen (``gc.freeze``: left out
+    of every later collection) and collection enabled as before. The imports of
+    ``serve`` make ~200 000 objects, nearly none of them garbage, which each collection
+    walked again (dozens of young and two full collections during the start, and every
+    full one after it); enabled without the freeze, the first collection walked them all
+    at once (no saving, measured). What garbage the start makes stays: module-level
+    objects that live as long as the process anyway. Enabled again before the command's
+    loop and before anything forks (the worker's pool children, the figure processes).
+    Frozen only in a process of its own (:func:`program`), not where a test calls
+    :func:`main` in its process, whose heap is not the command's."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if _OWN_PROCESS[0]:
+            gc.freeze()
+        if enabled:
+            gc.enable()
+
+
+#: set by :func:`program`: this process runs the command alone (see :func:`starting`)
+_OWN_PROCESS = [False]
+
+
 def cmd_worker(_args: argparse.Namespace) -> int:
-    from app.config import get_settings
-    from app.db import migrate
+    with starting():
+        from app.config import get_settings
+        from app.db import migrate
 
-    parent = os.environ.pop("RAILVIB_SERVE_PID", None)
-    if parent and parent.isdigit():
-        _exit_with_parent(int(parent))
-    from app.queue import load_queue
+        parent = os.environ.pop("RAILVIB_SERVE_PID", None)
+        if parent and parent.isdigit():
+            _exit_with_parent(int(parent))
+        from app.queue import load_queue
 
-    settings = get_settings()
-    if settings.worker_nice:  # the pool's children inherit it
-        os.nice(settings.worker_nice)
-    migrate()
-    load_queue(settings).consume()
+        settings = get_settings()
+        if settings.worker_nice:  # the pool's children inherit it
+            os.nice(settings.worker_nice)
+        migrate()
+        queue = load_queue(settings)
+    queue.consume()
     return EXIT_OK
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
     """API and a worker process on the embedded default (or what RAILVIB_* say)."""
 
-    from app.cli_service import keyless_check, start_beat
-    from app.config import get_settings
-    from app.db import migrate
-    from app.observability import configure_logging
-    from app.supervise import WorkerSupervisor
-    from app.tenants import is_loopback
+    with starting():  # until the API is made (below)
+        from app.cli_service import keyless_check, start_beat
+        from app.config import get_settings
+        from app.db import migrate
+        from app.observability import configure_logging
+        from app.supervise import WorkerSupervisor
+        from app.tenants import is_loopback
 
-    # the service's own messages (sweep re-sends, database and broker outages, worker
-    # restarts) go to stderr beside uvicorn's, as JSON lines with the job id
-    # (RAILVIB_LOG_FORMAT=text for plain text); uvicorn's loggers propagate to it
-    configure_logging()
-    settings = get_settings()
-    migrate()
-    may_serve, message = keyless_check(args.host)
-    if message:
-        print(message, file=sys.stderr, flush=True)
-    if not may_serve:
-        return EXIT_INVALID
-    supervisor = None if args.no_worker else WorkerSupervisor(settings)
-    if supervisor is not None:
-        supervisor.start()
-    # the sweep and the schedules (worker/beat.py): one beat per deployment
-    beat = None if args.no_beat else start_beat()
-    print(
-        f"railvib serving on http://{args.host}:{args.port} "
-        f"(database {settings.sqlalchemy_url.split('://')[0]}, broker "
-        f"{settings.broker_url.split('://')[0]})",
-        file=sys.stderr,
-        flush=True,
-    )
-    # the API (FastAPI, the schema, uvicorn) is imported once serve may serve, while the
-    # worker and beat start (a refused serve exits without it; the worker and beat end
-    # with this process if the import fails)
-    import uvicorn
+        # the service's own messages (sweep re-sends, database and broker outages, worker
+        # restarts) go to stderr beside uvicorn's, as JSON lines with the job id
+        # (RAILVIB_LOG_FORMAT=text for plain text); uvicorn's loggers propagate to it
+        configure_logging()
+        settings = get_settings()
+        migrate()
+        may_serve, message = keyless_check(args.host)
+        if message:
+            print(message, file=sys.stderr, flush=True)
+        if not may_serve:
+            return EXIT_INVALID
+        supervisor = None if args.no_worker else WorkerSupervisor(settings)
+        if supervisor is not None:
+            supervisor.start()
+        # the sweep and the schedules (worker/beat.py): one beat per deployment
+        beat = None if args.no_beat else start_beat()
+        print(
+            f"railvib serving on http://{args.host}:{args.port} "
+            f"(database {settings.sqlalchemy_url.split('://')[0]}, broker "
+            f"{settings.broker_url.split('://')[0]})",
+            file=sys.stderr,
+            flush=True,
+        )
+        # the API (FastAPI, the schema, uvicorn) is imported once serve may serve, while the
+        # worker and beat start (a refused serve exits without it; the worker and beat end
+        # with this process if the import fails)
+        import uvicorn
 
-    from app.api import create_app
+        from app.api import create_app
 
     # uvicorn re-raises the SIGTERM it caught once it has shut down: with the default
     # handler that ends this process before the worker is drained. This handler makes
@@ -212,7 +245,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
                         host=args.host, port=args.port, log_level="info",
                         log_config=None)  # fmt: skip
         else:
-            app = create_app(settings, sweep=False, allow_keyless=is_loopback(args.host))
+            with starting():
+                app = create_app(settings, sweep=False, allow_keyless=is_loopback(args.host))
             uvicorn.run(app, host=args.host, port=args.port, log_level="info", log_config=None)
     finally:
         _stop_together([s for s in (beat, supervisor) if s is not None])
@@ -587,6 +621,7 @@ def program() -> NoReturn:
     each. Nothing of the program's own work is left: the commands close their files and
     sessions before they return, and ``atexit`` handlers (logging's flush among them)
     run as before. Not in :func:`main`, which tests call in their own process."""
+    _OWN_PROCESS[0] = True
     try:
         status = main()
     finally:

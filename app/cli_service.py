@@ -114,16 +114,19 @@ def cmd_beat(_args: argparse.Namespace) -> int:
     import importlib
     import os
 
-    from app.cli import _exit_with_parent
-    from app.config import get_settings
-    from app.db import migrate
+    from app.cli import _exit_with_parent, starting
 
-    parent = os.environ.pop("RAILVIB_SERVE_PID", None)
-    if parent and parent.isdigit():
-        _exit_with_parent(int(parent))
-    migrate()
-    module, _, name = get_settings().beat_backend.partition(":")
-    getattr(importlib.import_module(module), name)()
+    with starting():  # no garbage collection until the beat runs
+        from app.config import get_settings
+        from app.db import migrate
+
+        parent = os.environ.pop("RAILVIB_SERVE_PID", None)
+        if parent and parent.isdigit():
+            _exit_with_parent(int(parent))
+        migrate()
+        module, _, name = get_settings().beat_backend.partition(":")
+        run = getattr(importlib.import_module(module), name)
+    run()
     return EXIT_OK
 
 
