@@ -154,8 +154,10 @@ def starting() -> Iterator[None]:
     ``serve`` make ~200 000 objects, nearly none of them garbage, which each collection
     walked again (dozens of young and two full collections during the start, and every
     full one after it); enabled without the freeze, the first collection walked them all
-    at once (no saving, measured). What garbage the start makes stays: module-level
-    objects that live as long as the process anyway. Enabled again before the command's
+    at once (no saving, measured). What garbage the start makes stays: ~1 100 of serve's
+    ~193 000 objects, ~4 700 when it ran Alembic's migration (a new database), +1-2 MB of
+    its 114 MB resident at /health (measured); collecting it first would cost a full
+    collection, ~0.05 s of CPU, half the saving. Enabled again before the command's
     loop and before anything forks (the worker's pool children, the figure processes).
     Frozen only in a process of its own (:func:`program`), not where a test calls
     :func:`main` in its process, whose heap is not the command's."""
