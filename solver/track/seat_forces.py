@@ -40,6 +40,20 @@ own response to that record, and a steady sinusoid gives ``R(w; x)`` times it
 ``h`` acausal (Crandall 1970): a ``1 / t`` spread before and after each load; the
 room before each burst keeps the part before it within the window.
 
+Only the loads within ``min(MAX_BAYS, static seats)`` bays of the seat are counted.
+On slab tracks the Floquet multipliers stay near 1 (0.93-0.985 per bay from 100 Hz to
+20 kHz on slab_track_flat_300kmh), so the bays beyond still count: the run estimates
+what they would add (:func:`truncation_tail`, eq. (2): from the outermost bays'
+transfers, the multipliers and the force beyond, no further lattice solutions) and
+reports the estimated change of the histories' third-octave levels in the summary
+(``track_seat_forces.truncation_dB``, ``.truncation_rms_dB``, ``.bays_counted``) and,
+above :data:`TRUNCATION_WARNING_DB`, a warning. Measured on the shared scenarios
+(benchmarks/seat_bays_convergence.py, 30 bays against every bay the run loads): peaks
+and the dynamic amplification factor move by < 1e-7, the rms by 0.0025 dB (slab) and
+0.0018 dB (ballasted), the band levels by up to 0.24 dB (pad) and 0.57 dB (sleeper,
+1.25 kHz; 0.92 dB in the 10 kHz band, 21 dB re 1 N) on the slab, 0.087 dB on the
+ballasted track; estimated 0.30 / 0.75 dB and 0.12 dB.
+
 This module does not touch the time-domain loop (:mod:`solver.time_domain`): it
 reads its contact force. :func:`time_domain_seat_forces`, called by the model chain
 after the time domain, adds the series and summary values to the run's result.
@@ -292,6 +306,8 @@ def seat_force_blocks(
     grid_per_bay: int = GRID_PER_BAY,
     transmission=None,
     transfers: dict | None = None,
+    tail: dict | None = None,
+    tail_static: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Pad, sleeper and base force histories [N] at ``seat``: (1) by overlap-add per bay.
 
@@ -311,7 +327,10 @@ def seat_force_blocks(
     at the seat by reciprocity from :func:`_rail_at_seat`. ``transfers``: a dict kept
     by the caller over several calls on one track (the wheels of a vehicle), in which
     the track's terms on each block grid (:func:`_block_transfers`, ``transmission``
-    the same in every call) are computed once.
+    the same in every call) are computed once. ``tail``: a dict into which the estimate
+    of the loads not counted (beyond the reach, :func:`truncation_tail`) is added, the
+    histories unchanged; ``tail_static`` [N] the static load (its steady part, which
+    sends no waves beyond the influence line, taken out of the estimate).
     """
     force = np.asarray(force, dtype=float)
     n = force.size
@@ -356,6 +375,8 @@ def seat_force_blocks(
     work = np.zeros(grid_per_bay * m_fft)
     spec = np.empty((grid_per_bay, freq.size), complex)
     waves, term = np.empty_like(lam), np.empty_like(lam)
+    n_reach = int(round(reach / spacing))
+    edges = {seat - n_reach: None, seat + n_reach - 1: None}  # the outermost whole bays
     for b in np.flatnonzero(last >= 0):
         bay = int(b + b_lo)
         w0 = int(first[b]) - pre  # the block's first sample
@@ -383,7 +404,109 @@ def seat_force_blocks(
         a, e = max(w0, 0), min(w0 + m_fft, n)
         for out, block in zip(outs, blocks, strict=True):
             out[a:e] += block[a - w0 : e - w0]
+    if tail is None:
+        return outs[0], outs[1], (outs[2] if transmission is not None else None)
+    # the outermost bays' own terms for the estimate of the bays beyond (2): their
+    # phases' transfers wave by wave and the seat's response to the steady (static)
+    # load and to the rest of the force there
+    steady = _grid_shares(x[near] / step - lo, np.full(idx.size, tail_static), lo, hi,
+                          grid_per_bay)  # fmt: skip
+    for bay in edges:
+        b = bay - b_lo
+        if not 0 <= b < last.size or last[b] < 0:
+            continue
+        w0 = int(first[b]) - pre
+        u = _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay)[:, dyn]
+        u_st = _phase_spectra(steady, bay, idx - w0, m_fft, grid_per_bay)[:, dyn]
+        m = seat - bay
+        coef = (coefs[0] if m >= 1 else coefs[1]) * lam ** (m - 1 if m >= 1 else -m)
+        pad_e = np.zeros(freq.size, complex)
+        pad_e[dyn] = np.einsum("qjf,qf->f", coef, u)
+        if local:
+            sleeper_e = pad_e * ratio
+        else:
+            rail = np.zeros(freq.size, complex)
+            rail[dyn] = rail_sums(bay - seat, u)
+            sleeper_e = (1.0 - mass_w2 / kp) * pad_e + mass_w2 * rail
+        specs = [pad_e, sleeper_e] + ([sleeper_e * base] if base is not None else [])
+        cross = np.einsum("qjf,qlf->jlf", coef.conj(), coef) / coef.shape[0]  # (J, J, nfd)
+        edges[bay] = (specs, cross, np.einsum("qjf,qf->jf", coef, u_st))
+    truncation_tail(tail, x, force - tail_static, dt, spacing, edges, freq, lam)
     return outs[0], outs[1], (outs[2] if transmission is not None else None)
+
+
+def truncation_tail(tail: dict, x: np.ndarray, force: np.ndarray, dt: float, spacing: float,
+                    edges: dict, freq: np.ndarray, lam: np.ndarray) -> None:  # fmt: skip
+    """Add to ``tail`` the estimated energy spectra of the loads beyond the seats' reach.
+
+    ``edges``: per outermost bay counted on each side, ``None`` (not loaded) or
+    ``(spectra, C, S)`` on the block grid ``freq`` [Hz]: the bay's spectra ``F_e(w)``
+    [N s] at the seat (pad, sleeper (, base)); ``C_jl = mean_q conj(c_qj) c_ql`` the
+    phase-averaged products of its Floquet waves' pad forces per unit force at its phase
+    ``q``, ``c_qj = r_qj lambda_j^e`` (J, J, nf - 1; ``lam`` (J, nf - 1) the
+    multipliers of the dynamic bins); ``S_j`` [N s] each wave's share of the pad force
+    of the static load's burst there (J, nf - 1). The bays ``k = 1..K`` beyond, crossed
+    ``T = L / v`` later (ahead; earlier behind), reach the seat through the same
+    lattice, ``lambda_j^k`` times each wave:
+
+    - the static load ``P_0`` moves on steadily: its bursts are the edge bay's shifted,
+      so their pad forces add coherently, ``sum_j S_j sum_k (lambda_j e^(-+i w T))^k``
+      (the steady load's influence line is local: this is, to within its sign, the
+      transient of its truncated burst at the reach);
+    - the rest ``P_k(w)`` (the DTFT of bay ``k``'s burst of ``force``, the force less
+      ``P_0``, [N]) comes at other times: the bays' energies add,
+      ``sum_k |P_k|^2 sum_jl conj(lambda_j^k) C_jl lambda_l^k``;
+
+    E_pad(w) = |steady|^2 + the rest (2). 0 Hz not (the static lattice beyond the reach
+    is zero); the sum over ``k`` stops where every wave has decayed by 1e-8 in energy.
+    The sleeper's and base's are the pad's times their ratio to the pad's in the edge
+    bay, band by band (:func:`truncation_levels`). ``tail`` gets ``freq``, ``"pad"``
+    ``E_pad`` as a one-sided energy ``2 E / m_fft`` per bin [N^2] (summed over a band:
+    that band's energy of the history, Parseval), ``"edge"`` the edge bays' ``|F_e|^2``
+    per output in the same units, added over calls (the wheels, one grid), and
+    ``"bays"`` the reach in bays.
+    """
+    m_fft = 2 * (freq.size - 1)
+    left, right = min(edges), max(edges)
+    tail["bays"] = (right - left + 1) // 2
+    if "freq" in tail and not np.array_equal(tail["freq"], freq):
+        return  # another block grid (not met: the wheels' bursts are alike)
+    bays = np.floor(x / spacing).astype(np.int64)
+    if bays.size < 2 or np.any(np.diff(bays) <= -1):
+        return  # not a wheel moving on
+    period = spacing / (np.mean(np.diff(x)) / dt) if x[-1] > x[0] else np.inf
+    omega = 2 * np.pi * freq[1:]
+    for edge, sign in ((left, -1), (right, 1)):
+        got = edges[edge]
+        if got is None:
+            continue
+        specs, cross, s_st = got
+        n_beyond = int(bays[-1]) - edge if sign > 0 else edge - int(bays[0])
+        if n_beyond <= 0:
+            continue
+        # the steady load's bursts, coherent: sum_k z^k = z (1 - z^K) / (1 - z)
+        z = lam * np.exp(-1j * sign * omega * period)
+        geo = np.where(np.abs(1 - z) > 1e-12, z * (1 - z**n_beyond) / (1 - z + 1e-300), n_beyond)
+        e_pad = np.zeros(freq.size)
+        e_pad[1:] = np.abs(np.sum(s_st * geo, axis=0)) ** 2
+        power = np.ones_like(lam)
+        for k in range(1, n_beyond + 1):
+            power *= lam
+            b = edge + sign * k
+            i0, i1 = np.searchsorted(bays, [b, b + 1])
+            burst = force[i0:i1]
+            if burst.size and np.any(burst):
+                n_small = int(2 ** np.ceil(np.log2(2 * burst.size)))
+                p2 = np.abs(np.fft.rfft(burst, n_small)) ** 2  # the DTFT's, coarser
+                p2 = np.interp(freq[1:], np.fft.rfftfreq(n_small, dt), p2)
+                quad = np.einsum("jf,jlf,lf->f", power.conj(), cross, power).real
+                e_pad[1:] += p2 * quad
+            if np.max(np.abs(power)) ** 2 < 1e-8:
+                break
+        tail["freq"] = freq
+        tail["pad"] = tail.get("pad", 0.0) + 2.0 * e_pad / m_fft
+        for i, spec in enumerate(specs):
+            tail[i] = tail.get(i, 0.0) + 2.0 * np.abs(spec) ** 2 / m_fft
 
 
 def _block_transfers(track: DiscreteTrack, m_fft: int, dt: float, grid_per_bay: int,
@@ -580,7 +703,8 @@ def _seat_of(scenario, summary: dict, run_length: float, x0: float) -> tuple[int
     return int(np.round((x0 + 0.5 * run_length) / spacing)), "the rail seat nearest mid-run"
 
 
-def _every_wheel(model, forces, starts, static_loads, dt, speed, seat, n_pre, transmission):
+def _every_wheel(model, forces, starts, static_loads, dt, speed, seat, n_pre, transmission,
+                 tail=None):  # fmt: skip
     """The seat's pad, sleeper and base force [N] (base ``None`` without
     ``transmission``) and its static pad force, superposed over the wheels (their
     contact forces [N] from ``starts`` [m], each preceded by ``n_pre`` samples of its
@@ -596,7 +720,7 @@ def _every_wheel(model, forces, starts, static_loads, dt, speed, seat, n_pre, tr
         x_pre = x0 - speed * dt * n_pre
         p_i, s_i, b_i = seat_force_blocks(
             model, padded, dt, speed, x_pre, seat, transmission=transmission,
-            transfers=transfers,
+            transfers=transfers, tail=tail, tail_static=float(static_loads[i]),
         )  # fmt: skip
         pad += p_i[n_pre:]
         sleeper += s_i[n_pre:]
@@ -665,8 +789,9 @@ def time_domain_seat_forces(scenario, vehicle, td, model=None) -> None:
     # springs alone pass the sleeper's force on unchanged (stack_transmission = 1)
     massive = ballasted and any(not isinstance(layer, Spring) for layer in lay.substructure)
     transmission = (lambda w: stack_transmission(lay.substructure, w)) if massive else None
+    tail: dict = {}
     pad, sleeper, base, static = _every_wheel(
-        model, forces, -offsets, static_loads, dt, speed, seat, n_pre, transmission
+        model, forces, -offsets, static_loads, dt, speed, seat, n_pre, transmission, tail
     )
     if ballasted and not massive:
         base = sleeper.copy()
@@ -689,9 +814,91 @@ def time_domain_seat_forces(scenario, vehicle, td, model=None) -> None:
                    sample_rate=1.0 / dt)
         )  # fmt: skip
         summary["base_force_max_N"] = float(base.max())
+    outputs = [("track.pad_force.time", pad), ("track.sleeper_force.time", sleeper)]
+    if base is not None:
+        outputs.append(("track.base_force.time", base))
+    summary.update(truncation_summary(tail, outputs, dt, td.warnings))
     if track.foundation == "ground":
         td.warnings.append(GROUND_WARNING)
     if static.max() > 0.0:
         summary["pad_force_static_max_N"] = float(static.max())
         summary["pad_force_dynamic_amplification_factor"] = float(pad.max() / static.max())
     td.summary.update(summary)
+
+
+#: the estimated band-level change from the bays not counted above which a warning is
+#: given [dB] (the refinement threshold of the tunnel and slab convergence checks)
+TRUNCATION_WARNING_DB = 0.5
+
+
+def _level_change(ratio: float) -> float:
+    """The level change [dB] a neglected part of energy ``ratio`` times the part kept
+    can make, either way: ``10 log10(1 + r)`` if it adds in energy, ``-10 log10(1 - r)``
+    if it cancels as much of the kept part (the steady load's truncation transient, in
+    the kept part, is what the bays beyond cancel), the larger, at most 20 dB."""
+    return float(max(10.0 * np.log10(1.0 + ratio), -10.0 * np.log10(max(1.0 - ratio, 0.01))))
+
+
+def truncation_levels(tail: dict, outputs, dt: float) -> dict[str, dict]:
+    """Per output ``(name, history [N])``: the estimated change [dB] of its third-octave
+    band levels if the loads beyond the reach were counted, :func:`_level_change` of
+    ``E_tail / E`` with ``E_tail`` of :func:`truncation_tail` and ``E`` the history's
+    own energy (less its mean) in each band (``centre_Hz`` exact centres, the bands of
+    :func:`solver.metrics.filterbank.default_bands`): ``bands_dB``, their largest
+    ``max_dB`` at ``at_Hz``, and ``rms_dB`` that of the whole dynamic history."""
+    from solver import bands
+    from solver.metrics import filterbank
+
+    out: dict[str, dict] = {}
+    if "freq" not in tail:
+        return out
+    freq = tail["freq"]
+    for i, (name, history) in enumerate(outputs):
+        n = history.size
+        index = filterbank.default_bands(1.0 / dt, n * dt)
+        if i not in tail or len(index) == 0:
+            continue
+        edge_pad, edge_i = tail[0], tail[i]
+        f_h = np.fft.rfftfreq(n, dt)
+        e_h = 2.0 * np.abs(np.fft.rfft(history - history.mean())) ** 2 / n
+        centre = np.asarray(bands.exact_centre(index), dtype=float)
+        levels = []
+        for c in centre:
+            lo, hi = c * 2 ** (-1 / 6), c * 2 ** (1 / 6)
+            kept = e_h[(f_h >= lo) & (f_h < hi)].sum()
+            band = (freq >= lo) & (freq < hi)
+            share = edge_i[band].sum() / edge_pad[band].sum() if edge_pad[band].any() else 1.0
+            lost = tail["pad"][band].sum() * share
+            levels.append(_level_change(lost / kept) if kept > 0.0 else 0.0)
+        k = int(np.argmax(levels))
+        share = edge_i[1:].sum() / edge_pad[1:].sum() if edge_pad[1:].any() else 1.0
+        rms = _level_change(tail["pad"][1:].sum() * share / max(e_h[1:].sum(), 1e-300))
+        out[name] = {"bands_dB": levels, "centre_Hz": centre.tolist(), "max_dB": levels[k],
+                     "at_Hz": float(centre[k]), "rms_dB": float(rms)}  # fmt: skip
+    return out
+
+
+def truncation_summary(tail: dict, outputs, dt: float, warnings: list) -> dict:
+    """Summary values of the seats' truncation (:func:`truncation_levels`): the bays
+    counted either side of the seat, the largest estimated band-level change of the
+    seat's histories and that of their rms [dB]; above :data:`TRUNCATION_WARNING_DB`
+    a warning appended to ``warnings``."""
+    bays = int(tail.get("bays", 0))
+    levels = truncation_levels(tail, outputs, dt)
+    summary: dict = {
+        "track_seat_forces.bays_counted": bays,
+        "track_seat_forces.truncation_dB": max((v["max_dB"] for v in levels.values()),
+                                               default=0.0),
+        "track_seat_forces.truncation_rms_dB": max((v["rms_dB"] for v in levels.values()),
+                                                   default=0.0),
+    }  # fmt: skip
+    if summary["track_seat_forces.truncation_dB"] > TRUNCATION_WARNING_DB:
+        name = max(levels, key=lambda k: levels[k]["max_dB"])
+        v = levels[name]
+        warnings.append(
+            f"{name}: the seat forces count the loads of {bays} bays either side of the "
+            f"seat; those beyond would change its third-octave levels by about "
+            f"{v['max_dB']:.2f} dB (estimated, at {v['at_Hz']:.0f} Hz; its rms by "
+            f"{v['rms_dB']:.3f} dB) (summary track_seat_forces.truncation_dB)"
+        )
+    return summary
