@@ -5,9 +5,11 @@ A wheel with an impact every 0.1 s runs at 20 m/s from 3 m before the seat to 13
 it, on the slab track of tests/test_seat_forces.py: with the loads of 4 bays either side
 counted (MAX_BAYS monkeypatched), the histories are compared with those of every bay
 the run loads (the static lattice's reach, 72 bays). Measured (this file's setup): the
-largest third-octave change of the pad and sleeper forces 1.42 and 1.59 dB, estimated
-2.3 dB; the neglected energy itself within 2.5 dB of the exact below 600 Hz (where the
-change is), 4-5 dB under it above.
+third-octave levels of the pad force move by +1.42 dB (400 Hz) to -3.15 dB (1.6 kHz),
+the sleeper force's by up to -7.96 dB (2 kHz: the truncated history's energy there is
+mostly the transient of the load leaving the counted bays, which the bays beyond
+cancel); estimated 5.3 / 5.5 dB. The neglected energy itself is estimated within
+0.4 dB of the exact difference's at 200-500 Hz and 2.7-5.0 dB under it at 630 Hz-2 kHz.
 """
 
 from __future__ import annotations
@@ -76,7 +78,8 @@ def test_the_estimate_leaves_the_histories_alone(runs):
 def test_neglected_energy_against_the_bays_beyond(runs):
     """The estimated energy of the loads not counted against the exact difference the
     bays beyond make, band by band, where that difference matters (within 10 dB of the
-    band's energy): within 3 dB below 600 Hz, within 6 dB above (measured 2.3 and 4.9)."""
+    band's energy): within 3 dB below 600 Hz, within 6 dB above (measured 0.4 and 5.0);
+    fails with the estimate scaled by 0.1 or without the steady load's part."""
     few, _, tail, ref, _ = runs
     exact, edges = _bands(ref[0] - few[0] + few[0].mean() - ref[0].mean())
     kept, _ = _bands(few[0])
@@ -92,8 +95,8 @@ def test_neglected_energy_against_the_bays_beyond(runs):
 
 def test_estimated_level_change_against_the_measured_one(runs):
     """The summary's band-level change against the change counting every bay makes:
-    the largest of each within a factor 2 of the other (measured 1.42 / 1.59 dB,
-    estimated 2.3), a warning naming the bays counted; with every bay counted the
+    the largest of each (either sign) within a factor 2 of the other (measured 7.96 dB,
+    estimated 5.5), a warning naming the bays counted; with every bay counted the
     estimate is below 0.05 dB and there is no warning."""
     few, _, tail, ref, every = runs
     outputs = [("track.pad_force.time", few[0]), ("track.sleeper_force.time", few[1])]

@@ -52,7 +52,9 @@ above :data:`TRUNCATION_WARNING_DB`, a warning. Measured on the shared scenarios
 and the dynamic amplification factor move by < 1e-7, the rms by 0.0025 dB (slab) and
 0.0018 dB (ballasted), the band levels by up to 0.24 dB (pad) and 0.57 dB (sleeper,
 1.25 kHz; 0.92 dB in the 10 kHz band, 21 dB re 1 N) on the slab, 0.087 dB on the
-ballasted track; estimated 0.30 / 0.75 dB and 0.12 dB.
+ballasted track; estimated 0.31 / 0.75 dB and 0.12 dB. The estimate costs two more
+phase-spectra sets and a coarse sum over the bays beyond: +0.04 s (slab, 1.09 s),
++0.035 s (ballasted) and +0.066 s (ballasted over 333 m, 0.37 s) per wheel.
 
 This module does not touch the time-domain loop (:mod:`solver.time_domain`): it
 reads its contact force. :func:`time_domain_seat_forces`, called by the model chain
@@ -377,6 +379,7 @@ def seat_force_blocks(
     waves, term = np.empty_like(lam), np.empty_like(lam)
     n_reach = int(round(reach / spacing))
     edges = {seat - n_reach: None, seat + n_reach - 1: None}  # the outermost whole bays
+    edge_spec: dict[int, list[np.ndarray]] = {}
     for b in np.flatnonzero(last >= 0):
         bay = int(b + b_lo)
         w0 = int(first[b]) - pre  # the block's first sample
@@ -400,6 +403,8 @@ def seat_force_blocks(
             rail[dyn] = rail_sums(bay - seat, spec[:, dyn])
             sleeper_w = (1.0 - mass_w2 / kp) * pad_w + mass_w2 * rail
         specs = [pad_w, sleeper_w] + ([sleeper_w * base] if base is not None else [])
+        if tail is not None and bay in edges:  # its seat forces for the estimate (2)
+            edge_spec[bay] = specs
         blocks = np.fft.irfft(np.stack(specs), m_fft, axis=1)
         a, e = max(w0, 0), min(w0 + m_fft, n)
         for out, block in zip(outs, blocks, strict=True):
@@ -411,26 +416,18 @@ def seat_force_blocks(
     # load and to the rest of the force there
     steady = _grid_shares(x[near] / step - lo, np.full(idx.size, tail_static), lo, hi,
                           grid_per_bay)  # fmt: skip
+    s_c = slice(TAIL_DECIMATION - 1, None, TAIL_DECIMATION)  # the rest's coarse grid
     for bay in edges:
-        b = bay - b_lo
-        if not 0 <= b < last.size or last[b] < 0:
+        if bay not in edge_spec:
             continue
-        w0 = int(first[b]) - pre
-        u = _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay)[:, dyn]
+        w0 = int(first[bay - b_lo]) - pre
         u_st = _phase_spectra(steady, bay, idx - w0, m_fft, grid_per_bay)[:, dyn]
         m = seat - bay
-        coef = (coefs[0] if m >= 1 else coefs[1]) * lam ** (m - 1 if m >= 1 else -m)
-        pad_e = np.zeros(freq.size, complex)
-        pad_e[dyn] = np.einsum("qjf,qf->f", coef, u)
-        if local:
-            sleeper_e = pad_e * ratio
-        else:
-            rail = np.zeros(freq.size, complex)
-            rail[dyn] = rail_sums(bay - seat, u)
-            sleeper_e = (1.0 - mass_w2 / kp) * pad_e + mass_w2 * rail
-        specs = [pad_e, sleeper_e] + ([sleeper_e * base] if base is not None else [])
-        cross = np.einsum("qjf,qlf->jlf", coef.conj(), coef) / coef.shape[0]  # (J, J, nfd)
-        edges[bay] = (specs, cross, np.einsum("qjf,qf->jf", coef, u_st))
+        coef = coefs[0] if m >= 1 else coefs[1]
+        power = lam ** (m - 1 if m >= 1 else -m)
+        c = coef[:, :, s_c] * power[None, :, s_c]
+        cross = np.einsum("qjf,qlf->jlf", c.conj(), c) / coef.shape[0]  # (J, J, nfd / s)
+        edges[bay] = (edge_spec[bay], cross, np.einsum("qjf,qf->jf", coef, u_st) * power)
     truncation_tail(tail, x, force - tail_static, dt, spacing, edges, freq, lam)
     return outs[0], outs[1], (outs[2] if transmission is not None else None)
 
@@ -489,20 +486,30 @@ def truncation_tail(tail: dict, x: np.ndarray, force: np.ndarray, dt: float, spa
         geo = np.where(np.abs(1 - z) > 1e-12, z * (1 - z**n_beyond) / (1 - z + 1e-300), n_beyond)
         e_pad = np.zeros(freq.size)
         e_pad[1:] = np.abs(np.sum(s_st * geo, axis=0)) ** 2
-        power = np.ones_like(lam)
-        for k in range(1, n_beyond + 1):
-            power *= lam
-            b = edge + sign * k
-            i0, i1 = np.searchsorted(bays, [b, b + 1])
-            burst = force[i0:i1]
-            if burst.size and np.any(burst):
-                n_small = int(2 ** np.ceil(np.log2(2 * burst.size)))
-                p2 = np.abs(np.fft.rfft(burst, n_small)) ** 2  # the DTFT's, coarser
-                p2 = np.interp(freq[1:], np.fft.rfftfreq(n_small, dt), p2)
-                quad = np.einsum("jf,jlf,lf->f", power.conj(), cross, power).real
-                e_pad[1:] += p2 * quad
+        # the rest, bay by bay on the coarse grid freq[s::s] (the DTFT of a burst of
+        # L / (v dt) samples is smooth over 1 / (n_c dt), n_c = m_fft / s >= 2 bursts)
+        step_c = TAIL_DECIMATION
+        n_c = m_fft // step_c
+        lam_c = lam[:, step_c - 1 :: step_c]
+        ks = np.arange(1, n_beyond + 1)
+        starts = np.searchsorted(bays, edge + sign * ks)
+        ends = np.searchsorted(bays, edge + sign * ks + 1)
+        longest = int(np.max(ends - starts))
+        if n_c < longest:
+            continue  # bursts longer than the coarse window (not met)
+        bursts = np.zeros((ks.size, n_c))
+        for r, (i0, i1) in enumerate(zip(starts, ends, strict=True)):
+            bursts[r, : i1 - i0] = force[i0:i1]
+        p2 = np.abs(np.fft.rfft(bursts, axis=1)[:, 1:]) ** 2  # (K, nfd / s)
+        e_rest = np.zeros(lam_c.shape[1])
+        power = np.ones_like(lam_c)
+        for r in range(ks.size):
+            power *= lam_c
+            if p2[r].any():
+                e_rest += p2[r] * np.einsum("jf,jlf,lf->f", power.conj(), cross, power).real
             if np.max(np.abs(power)) ** 2 < 1e-8:
                 break
+        e_pad[1:] += np.interp(freq[1:], freq[step_c::step_c], e_rest)
         tail["freq"] = freq
         tail["pad"] = tail.get("pad", 0.0) + 2.0 * e_pad / m_fft
         for i, spec in enumerate(specs):
@@ -825,6 +832,10 @@ def time_domain_seat_forces(scenario, vehicle, td, model=None) -> None:
         summary["pad_force_dynamic_amplification_factor"] = float(pad.max() / static.max())
     td.summary.update(summary)
 
+
+#: the coarsening of the block grid on which the estimate of the force beyond the
+#: reach (less the steady load) is summed bay by bay (truncation_tail)
+TAIL_DECIMATION = 8
 
 #: the estimated band-level change from the bays not counted above which a warning is
 #: given [dB] (the refinement threshold of the tunnel and slab convergence checks)
