@@ -315,6 +315,11 @@ def _descendants() -> list[int]:
 #: killed outright, :meth:`tests.service.Service.kill`: its worker's CPU never reaches
 #: this process's RUSAGE_CHILDREN), as last read before they were killed
 _LOST_CPU = [0.0]
+#: their (pid, start time): no longer read as live descendants (a killed process is
+#: still in /proc until it is gone, and the list of descendants is read again only every
+#: RESCAN_S, so they would be counted twice: the session service's at the last test's
+#: teardown, ~19 s); the start time tells a later process with the same pid apart
+_LOST_PIDS: set[tuple[int, str]] = set()
 
 
 def count_cpu_of_family(root: int) -> None:
@@ -331,6 +336,7 @@ def count_cpu_of_family(root: int) -> None:
         pid = stack.pop()
         if (fields := _stat(pid)) is not None:
             total += sum(int(x) for x in fields[11:15]) / _TICK
+            _LOST_PIDS.add((pid, fields[19]))
         stack.extend(children.get(pid, ()))
     _LOST_CPU[0] += total
 
@@ -341,7 +347,7 @@ def _descendants_cpu() -> float:
     total = 0.0
     for pid in _descendants():
         fields = _stat(pid)
-        if fields is not None:
+        if fields is not None and (pid, fields[19]) not in _LOST_PIDS:
             total += sum(int(x) for x in fields[11:15]) / _TICK
     return total
 
