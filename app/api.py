@@ -34,7 +34,9 @@ from app.sweep import SweepThread
 log = logging.getLogger(__name__)
 
 #: the shared scenarios (CONTRACT §2), shown as request examples where they are present
-SHARED_SCENARIOS = Path(__file__).resolve().parents[2] / "shared" / "scenarios"
+#: the shared scenarios as the package carries them (app/examples: byte-identical copies,
+#: tests/test_results_formats.py), so that an installed service has them too
+SHARED_SCENARIOS = Path(__file__).resolve().parent / "examples"
 
 
 def create_app(

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import resource
 import socket
 import tempfile
@@ -45,7 +46,39 @@ if os.environ.get("RAILVIB_DATA_DIR", "") in ("", os.environ.get("RAILVIB_TESTS_
 os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(tempfile.gettempdir()) / "railvib-numba"))
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ROOT.parent / "shared" / "scenarios"
+
+
+def shared_folder() -> Path:
+    """The project's shared folder (CONTRACT.md, scenarios/, scenarios-next/, tools/):
+    ``RAILVIB_SHARED_DIR`` if set; else ``../shared`` beside the checkout; else, for a
+    clone of a local checkout (``git clone /path/to/checkout``, CI's fresh clone in a
+    temporary folder), the ``shared`` folder beside the checkout it was cloned from."""
+    if env := os.environ.get("RAILVIB_SHARED_DIR"):
+        return Path(env)
+    beside = ROOT.parent / "shared"
+    if beside.is_dir():
+        return beside
+    import subprocess
+
+    try:
+        origin = subprocess.run(
+            ["git", "-C", str(ROOT), "config", "--get", "remote.origin.url"],
+            capture_output=True, text=True, timeout=10,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        origin = ""
+    if origin.startswith("file://"):
+        origin = origin[len("file://") :]
+    if origin and "://" not in origin and not re.match(r"^[\w.-]+@", origin):
+        local = (ROOT / origin).resolve().parent / "shared"  # relative urls from ROOT
+        if local.is_dir():
+            return local
+    return beside
+
+
+SHARED = shared_folder()
+os.environ.setdefault("RAILVIB_SHARED_DIR", str(SHARED))  # for the suite's own processes
+SCENARIOS = SHARED / "scenarios"
 TESTS_DATA_DIR = Path(__file__).parent / "data"
 PG_BASE_URL = os.environ.get("RAILVIB_TEST_POSTGRES", "postgresql://postgres@127.0.0.1:5432/test")
 REDIS_URL = os.environ.get("RAILVIB_TEST_REDIS", "redis://127.0.0.1:6379/15")

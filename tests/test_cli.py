@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import ROOT, SCENARIOS, load_raw
+from tests.conftest import SCENARIOS, SHARED, load_raw
 
 BIN = Path(sys.executable).parent
-CHECKER = ROOT.parent / "shared" / "tools" / "check_contract.py"
+CHECKER = SHARED / "tools" / "check_contract.py"
 
 
 def railvib(*args: str, **kw) -> subprocess.CompletedProcess:

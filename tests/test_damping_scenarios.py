@@ -10,7 +10,7 @@ import pytest
 
 from app.schema import ScenarioError, validate
 from solver.damping import DEFAULT_BAND, HYSTERETIC, DampingModel
-from tests.conftest import load_raw
+from tests.conftest import SHARED, load_raw
 
 
 def _errors(doc) -> dict[str, str]:
@@ -82,11 +82,8 @@ def test_causal_damping_is_refused_where_moduli_are_assembled_once():
     version: asking for causal damping there is an error naming analysis.damping.model,
     not a silent mix of models."""
     import json
-    from pathlib import Path
 
-    doc = json.loads(
-        Path("/work/shared/scenarios-next/metro_tunnel_resilient_wheel.json").read_text()
-    )
+    doc = json.loads((SHARED / "scenarios-next/metro_tunnel_resilient_wheel.json").read_text())
     doc["analysis"]["damping"] = {"model": "causal"}
     errs = _errors(doc)
     assert "tunnel" in errs.get("analysis.damping.model", ""), errs

@@ -6,7 +6,6 @@ from __future__ import annotations
 import copy
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,10 +16,11 @@ from solver.ground import GroundKernel, complex_medium, layered, surface_green
 from solver.ground import halfspace as hs
 from solver.scenario import Ground, Medium
 from solver.track_ground.coupled import CoupledTrack
+from tests.conftest import SHARED
 from tests.test_track_ground import BALLASTED, HALFSPACE, TWO_LAYER, _point_track
 
-NEXT = Path("/work/shared/scenarios-next/ballasted_soft_ground_train.json")
-METRO = Path("/work/shared/scenarios-next/metro_tunnel_resilient_wheel.json")
+NEXT = SHARED / "scenarios-next/ballasted_soft_ground_train.json"
+METRO = SHARED / "scenarios-next/metro_tunnel_resilient_wheel.json"
 SOIL = Medium(200.0, 400.0, 1800.0, 0.05, 0.05)
 
 

@@ -15,9 +15,9 @@ from app.schema import ScenarioError, load_scenario, solver_scenario, validate
 from solver.chain import run
 from solver.receivers import passby_series
 from solver.train import Train, car_axles
-from tests.conftest import ROOT, load_raw
+from tests.conftest import SHARED, load_raw
 
-NEXT = ROOT.parent / "shared" / "scenarios-next" / "ballasted_soft_ground_train.json"
+NEXT = SHARED / "scenarios-next" / "ballasted_soft_ground_train.json"
 
 
 def _next() -> dict:

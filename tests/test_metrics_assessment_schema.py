@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 from pydantic import ValidationError
 
 from app.assessment_schema import Assessment
+from tests.conftest import SCENARIOS
 
-SCENARIO = (
-    Path(__file__).resolve().parents[2] / "shared" / "scenarios" / "tram_slab_soft_ground.json"
-)
+SCENARIO = SCENARIOS / "tram_slab_soft_ground.json"
 
 
 def _criteria():

@@ -167,10 +167,10 @@ def checker():
     """The shared contract checker (``../shared/tools/check_contract.py``) as a module."""
     import importlib.util
 
-    from tests.conftest import ROOT
+    from tests.conftest import SHARED
 
     spec = importlib.util.spec_from_file_location(
-        "check_contract", ROOT.parent / "shared" / "tools" / "check_contract.py"
+        "check_contract", SHARED / "tools" / "check_contract.py"
     )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

@@ -9,7 +9,6 @@ from __future__ import annotations
 import copy
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,12 +18,13 @@ from app.schema import ScenarioError, validate
 from solver.ground import complex_medium, surface_green
 from solver.scenario import Ground, Medium, SlabPlate
 from solver.slab_ground.model import Discretisation, SlabOnGround
+from tests.conftest import SHARED
 
 SOIL = Medium(150.0, 300.0, 1800.0, 0.04, 0.04)
 COMPACT = SlabPlate(2.0, 2.0, 0.5, 30e9, 0.2, 2500.0, 0.02, 0.0)
 SOFT = Medium(160.0, 600.0, 1200.0, 0.03, 0.03)
 SMALL = SlabPlate(10.0, 4.0, 0.3, 25e9, 0.3, 2500.0, 0.03, 1.0)
-TRAM = Path("/work/shared/scenarios/tram_slab_soft_ground.json")
+TRAM = SHARED / "scenarios/tram_slab_soft_ground.json"
 
 
 def _boussinesq(medium: Medium, r: np.ndarray, z: np.ndarray) -> np.ndarray:

@@ -181,15 +181,11 @@ def test_tram_scenario_file_builds_the_model_it_describes():
     ground (10.3 rad/m) the plate is ~2800 x stiffer than the ground, so the truncation
     stays at the plate rule's K_m = 2.5 k_b (no solve is run here: the overlaps are built
     on first use)."""
-    from pathlib import Path
 
     from app.schema import load_scenario, solver_scenario
+    from tests.conftest import SCENARIOS
 
-    path = (
-        Path(__file__).resolve().parents[2] / "shared" / "scenarios" / "tram_slab_soft_ground.json"
-    )
-    if not path.exists():
-        path = Path("/work/shared/scenarios/tram_slab_soft_ground.json")
+    path = SCENARIOS / "tram_slab_soft_ground.json"
     scenario = solver_scenario(load_scenario(path))
     model = build_slab_on_ground(scenario, check_convergence=False)
     d = 25e9 * 0.4**3 / (12 * (1 - 0.3**2))

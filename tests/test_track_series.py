@@ -10,10 +10,8 @@ import pytest
 from app.schema import solver_scenario
 from solver.track import DiscreteTrack, build_track, track_series
 from solver.track.series import MAX_TRANSFER_VALUES
+from tests.conftest import SCENARIOS
 
-SCENARIOS = Path("/work/shared/scenarios")
-if not SCENARIOS.is_dir():  # a checkout with the scenarios beside it
-    SCENARIOS = Path(__file__).resolve().parents[2] / "shared" / "scenarios"
 BEAM_TRACKS = [
     p for p in sorted(SCENARIOS.glob("*.json")) if '"slab_on_ground"' not in p.read_text()
 ]

@@ -35,6 +35,7 @@ from solver.tunnel.fullspace import stokes_green
 from solver.tunnel.halfspace_correction import downgoing_vertical
 from solver.tunnel.model import TunnelModel
 from solver.tunnel.pip import Lining, vertical_at
+from tests.conftest import SHARED
 
 DATA = Path(__file__).parent / "data" / "tunnel"
 LINING = Lining(2.75, 0.25, 50e9, 0.3, 2500.0)
@@ -286,7 +287,7 @@ def test_depth_receiver_moving_load_tends_to_the_surface_one():
 def test_metro_depth_receivers_validate():
     """The shared metro case with a receiver copied to 2 m and 25 m depth validates (it
     was refused: the tunnel gave surface receivers only)."""
-    path = Path("/work/shared/scenarios-next/metro_tunnel_resilient_wheel.json")
+    path = SHARED / "scenarios-next/metro_tunnel_resilient_wheel.json"
     if not path.exists():
         pytest.skip("shared scenarios-next not available")
     doc = json.loads(path.read_text())

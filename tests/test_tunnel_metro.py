@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace as dc_replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,8 +33,9 @@ from solver.interaction import frequency_domain, scenario_hertz_constant
 from solver.track import build_track
 from solver.tunnel.study import vehicle_variant, wall_levels
 from solver.vehicle import build_vehicle
+from tests.conftest import SHARED
 
-METRO = Path("/work/shared/scenarios-next/metro_tunnel_resilient_wheel.json")
+METRO = SHARED / "scenarios-next/metro_tunnel_resilient_wheel.json"
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +93,7 @@ def test_steel_p2_hangs_on_the_pad_stiffness_per_rail():
     more slab compliance reaches 63 Hz), while the pad stiffness per rail halved (as if
     the study's 1.6768e8 N/m^2 were for both rails) gives 60.75 Hz, within 3 Hz of the
     study. Measured values at 0.25 Hz resolution; tolerances 1 Hz and the bands above."""
-    path = Path("/work/shared/scenarios/metro_slab_steel_wheel.json")
+    path = SHARED / "scenarios/metro_slab_steel_wheel.json"
     s = solver_scenario(load_scenario(path))
     vehicle = build_vehicle(s.vehicle)
     k_h = linear_contact_stiffness(scenario_hertz_constant(s), vehicle.static_loads)[0]

@@ -9,14 +9,14 @@ from pathlib import Path
 import pytest
 
 from app.schema import ScenarioError, validate
+from tests.conftest import SHARED
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "scenarios-next"
-METRO = Path("/work/shared/scenarios-next/metro_tunnel_resilient_wheel.json")
+METRO = SHARED / "scenarios-next" / "metro_tunnel_resilient_wheel.json"
 DATA = Path(__file__).parent / "data" / "tunnel"
 
 
 def _metro() -> dict:
-    path = METRO if METRO.exists() else SHARED / METRO.name
+    path = METRO
     if not path.exists():
         pytest.skip("shared scenarios-next not available")
     return json.loads(path.read_text())
