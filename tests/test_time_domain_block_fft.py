@@ -95,3 +95,35 @@ def test_static_rail_displacement_equals_fftconvolve():
             want[i] += loads[j] * correction[i, j] @ now[j]
     got = static_rail_displacement(taps, before, loads, correction, now)
     assert np.max(np.abs(got - want)) < 1e-12 * np.max(np.abs(want))
+
+
+@pytest.mark.parametrize("n", [2, 4, 8, 64, 512])
+@pytest.mark.parametrize("m", [1, 3, 4, 8])
+def test_transforms_of_rows_are_those_of_one_row_bit_for_bit(n, m):
+    """rfft_padded_rows and irfft_rows (block_fft.LANES rows to one pass of the
+    butterflies, the first two stages of the padded transform folded into its input)
+    give each row exactly what rfft_padded and irfft_second_half give it alone: the
+    loop's forces do not change with the number of phases or wheels transformed together
+    (full and partial groups of lanes, full and partial last blocks)."""
+    from solver.time_domain.block_fft import irfft_rows, lanes_plan, rfft_padded_rows
+
+    rng = np.random.default_rng(10 * n + m)
+    plan = fft_plan(n)
+    lanes = lanes_plan(plan)
+    x = rng.standard_normal((m, n))
+    out_re, out_im = np.empty((m, n + 1)), np.empty((m, n + 1))
+    work = np.full((2, 4 * n), np.nan)  # scratch left by another call must not matter
+    rfft_padded_rows(x, plan, lanes, out_re, out_im, work[0], work[1])
+    for r in range(m):
+        one_re, one_im = np.empty(n + 1), np.empty(n + 1)
+        rfft_padded(x[r], plan, one_re, one_im, np.empty(n), np.empty(n))
+        assert np.array_equal(out_re[r], one_re) and np.array_equal(out_im[r], one_im)
+    spec_re, spec_im = rng.standard_normal((2, m, n + 1))
+    for keep in (n, max(1, n - 1)):
+        out = np.empty((m, keep))
+        irfft_rows(spec_re, spec_im, plan, lanes, out, work[0], work[1])
+        for r in range(m):
+            one = np.empty(keep)
+            irfft_second_half(spec_re[r].copy(), spec_im[r].copy(), plan, one,
+                              np.empty(n), np.empty(n))  # fmt: skip
+            assert np.array_equal(out[r], one)

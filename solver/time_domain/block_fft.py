@@ -222,3 +222,200 @@ def irfft_second_half(spec_re, spec_im, plan, out, work_re, work_im):
         out[j + 1] = work_im[h + j // 2] * scale
     if m % 2:
         out[m - 1] = work_re[h + (m - 1) // 2] * scale
+
+
+#: transforms done together by :func:`rfft_padded_rows` and :func:`irfft_rows`
+LANES = 4
+
+
+class LanesPlan(NamedTuple):
+    """An :class:`FftPlan`'s complex-FFT twiddles for :data:`LANES` transforms at once
+    (:func:`_cfft_permuted_lanes`), each repeated ``LANES`` times: ``tw_re[LANES k +
+    l] = plan.tw_re[k]`` (and ``tw_im``, ``tw_im_inv``), so that a stage's loop over
+    its butterflies and the lanes is one contiguous loop."""
+
+    tw_re: np.ndarray
+    tw_im: np.ndarray
+    tw_im_inv: np.ndarray
+
+
+def lanes_plan(plan: FftPlan) -> LanesPlan:
+    """The :class:`LanesPlan` of ``plan``."""
+    return LanesPlan(*(np.repeat(t, LANES) for t in (plan.tw_re, plan.tw_im, plan.tw_im_inv)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _cfft_permuted_lanes(re, im, lanes, sign):  # pragma: no cover - compiled
+    """:func:`_cfft_permuted` on :data:`LANES` transforms at once, in place: ``re``,
+    ``im`` (n LANES,) hold point ``k`` (bit-reversed order) of transform ``l`` at
+    ``LANES k + l``; ``lanes`` the :class:`LanesPlan`. Every transform takes the very
+    operations of :func:`_cfft_permuted` in the same order (the same results to the
+    bit); a stage's butterflies of half-length ``h`` are then ``LANES h`` contiguous
+    values, one loop the compiler vectorises also where ``h`` is small."""
+    n = re.size // LANES
+    L = LANES
+    if n == 2:
+        for lane in range(L):
+            tr, ti = re[L + lane], im[L + lane]
+            re[L + lane] = re[lane] - tr
+            im[L + lane] = im[lane] - ti
+            re[lane] += tr
+            im[lane] += ti
+        return
+    for a in range(0, n * L, 4 * L):
+        for lane in range(a, a + L):
+            r0, i0, r1, i1 = re[lane], im[lane], re[lane + L], im[lane + L]
+            r2, i2, r3, i3 = re[lane + 2 * L], im[lane + 2 * L], re[lane + 3 * L], im[lane + 3 * L]
+            s0r, s0i, s1r, s1i = r0 + r1, i0 + i1, r0 - r1, i0 - i1
+            s2r, s2i, s3r, s3i = r2 + r3, i2 + i3, r2 - r3, i2 - i3
+            re[lane], im[lane] = s0r + s2r, s0i + s2i
+            re[lane + 2 * L], im[lane + 2 * L] = s0r - s2r, s0i - s2i
+            tr, ti = sign * s3i, -sign * s3r
+            re[lane + L], im[lane + L] = s1r + tr, s1i + ti
+            re[lane + 3 * L], im[lane + 3 * L] = s1r - tr, s1i - ti
+    _stages_lanes(re, im, lanes, sign)
+
+
+@numba.njit(cache=True, nogil=True)
+def _stages_lanes(re, im, lanes, sign):  # pragma: no cover - compiled
+    """The stages of :func:`_cfft_permuted_lanes` after the first two (half-lengths 4
+    and more), for ``n >= 4``."""
+    tw_re = lanes.tw_re
+    tw_im = lanes.tw_im_inv if sign < 0.0 else lanes.tw_im
+    L = LANES
+    n = re.size // L
+    h = 4
+    while h < n:
+        hl = h * L
+        if 2 * h == n:
+            _stage(re, im, tw_re[hl : 2 * hl], tw_im[hl : 2 * hl], hl)
+            break
+        w1r, w1i = tw_re[hl : 2 * hl], tw_im[hl : 2 * hl]
+        w2r, w2i = tw_re[2 * hl : 3 * hl], tw_im[2 * hl : 3 * hl]
+        w3r, w3i = tw_re[3 * hl : 4 * hl], tw_im[3 * hl : 4 * hl]
+        for start in range(0, n * L, 4 * hl):
+            r0, i0 = re[start : start + hl], im[start : start + hl]
+            r1, i1 = re[start + hl : start + 2 * hl], im[start + hl : start + 2 * hl]
+            r2, i2 = re[start + 2 * hl : start + 3 * hl], im[start + 2 * hl : start + 3 * hl]
+            r3, i3 = re[start + 3 * hl : start + 4 * hl], im[start + 3 * hl : start + 4 * hl]
+            for k in range(hl):
+                a_r, a_i, b_r, b_i = r0[k], i0[k], r1[k], i1[k]
+                c_r, c_i, d_r, d_i = r2[k], i2[k], r3[k], i3[k]
+                tr = w1r[k] * b_r - w1i[k] * b_i
+                ti = w1r[k] * b_i + w1i[k] * b_r
+                b_r, b_i, a_r, a_i = a_r - tr, a_i - ti, a_r + tr, a_i + ti
+                tr = w1r[k] * d_r - w1i[k] * d_i
+                ti = w1r[k] * d_i + w1i[k] * d_r
+                d_r, d_i, c_r, c_i = c_r - tr, c_i - ti, c_r + tr, c_i + ti
+                tr = w2r[k] * c_r - w2i[k] * c_i
+                ti = w2r[k] * c_i + w2i[k] * c_r
+                r2[k], i2[k], r0[k], i0[k] = a_r - tr, a_i - ti, a_r + tr, a_i + ti
+                tr = w3r[k] * d_r - w3i[k] * d_i
+                ti = w3r[k] * d_i + w3i[k] * d_r
+                r3[k], i3[k], r1[k], i1[k] = b_r - tr, b_i - ti, b_r + tr, b_i + ti
+        h *= 4
+
+
+@compile_lock.locked
+@numba.njit(cache=True, nogil=True)
+def rfft_padded_rows(x, plan, lanes, out_re, out_im, work_re, work_im):
+    """``out_re[r] + i out_im[r] = rfft([x[r], zeros(n)])`` for each row of ``x`` (m, n):
+    :func:`rfft_padded` row by row, bit for bit, :data:`LANES` rows to one pass of the
+    butterflies (:func:`_cfft_permuted_lanes`; ``lanes`` the :class:`LanesPlan`; lanes
+    past the last row transform zeros). ``work_re``, ``work_im`` (n LANES,) scratch."""
+    m, n = x.shape
+    rev = plan.rev
+    w_re, w_im = plan.w_re, plan.w_im
+    L = LANES
+    for r0 in range(0, m, L):
+        rows = min(L, m - r0)
+        if rows < L:
+            work_re[:] = 0.0
+            work_im[:] = 0.0
+        if n < 4:
+            # z[k] = x[2k] + i x[2k+1] (0 from k = n/2 on) at its bit-reversed place
+            for i in range(0, n, 2):
+                k = rev[i]
+                for lane in range(rows):
+                    work_re[L * i + lane] = x[r0 + lane, 2 * k]
+                    work_im[L * i + lane] = x[r0 + lane, 2 * k + 1]
+                for lane in range(L):
+                    work_re[L * (i + 1) + lane] = 0.0
+                    work_im[L * (i + 1) + lane] = 0.0
+            _cfft_permuted_lanes(work_re, work_im, lanes, 1.0)
+        else:
+            # the first two stages as z is put in bit-reversed order: of the points
+            # i .. i + 3, the odd ones are zero (rev >= n/2), and the butterflies' sums
+            # with them are the other operand itself (for any x but -0.0, which the
+            # loop's force sums never hold)
+            for i in range(0, n, 4):
+                k0, k2 = 2 * rev[i], 2 * rev[i + 2]
+                at = L * i
+                for lane in range(rows):
+                    xr = x[r0 + lane]
+                    a_r, a_i, c_r, c_i = xr[k0], xr[k0 + 1], xr[k2], xr[k2 + 1]
+                    work_re[at + lane], work_im[at + lane] = a_r + c_r, a_i + c_i
+                    work_re[at + 2 * L + lane] = a_r - c_r
+                    work_im[at + 2 * L + lane] = a_i - c_i
+                    work_re[at + L + lane], work_im[at + L + lane] = a_r + c_i, a_i - c_r
+                    work_re[at + 3 * L + lane] = a_r - c_i
+                    work_im[at + 3 * L + lane] = a_i + c_r
+            _stages_lanes(work_re, work_im, lanes, 1.0)
+        for lane in range(rows):
+            r = r0 + lane
+            o_re, o_im = out_re[r], out_im[r]
+            o_re[0] = work_re[lane] + work_im[lane]
+            o_im[0] = 0.0
+            o_re[n] = work_re[lane] - work_im[lane]
+            o_im[n] = 0.0
+            for k in range(1, n):
+                zr, zi = work_re[L * k + lane], work_im[L * k + lane]
+                cr, ci = work_re[L * (n - k) + lane], -work_im[L * (n - k) + lane]
+                er, ei = 0.5 * (zr + cr), 0.5 * (zi + ci)
+                orr, oi = 0.5 * (zi - ci), -0.5 * (zr - cr)
+                o_re[k] = er + w_re[k] * orr - w_im[k] * oi
+                o_im[k] = ei + w_re[k] * oi + w_im[k] * orr
+
+
+@compile_lock.locked
+@numba.njit(cache=True, nogil=True)
+def irfft_rows(spec_re, spec_im, plan, lanes, out, work_re, work_im):
+    """``out[r, :m] = irfft(spec_re[r] + i spec_im[r], 2 n)[n : n + m]`` for each row
+    (``n + 1`` bins, ``m = out.shape[1] <= n``): :func:`irfft_second_half` row by row,
+    bit for bit, :data:`LANES` rows to one pass of the butterflies (``lanes`` the
+    :class:`LanesPlan`). ``work_re``, ``work_im`` (n LANES,) scratch."""
+    rows_all, m = out.shape
+    L = LANES
+    n = work_re.size // L
+    w_re, w_im = plan.w_re, plan.w_im
+    rev = plan.rev
+    scale = 1.0 / n
+    h = n // 2
+    for r0 in range(0, rows_all, L):
+        rows = min(L, rows_all - r0)
+        if rows < L:
+            work_re[:] = 0.0
+            work_im[:] = 0.0
+        for lane in range(rows):
+            sr, si = spec_re[r0 + lane], spec_im[r0 + lane]
+            work_re[lane] = 0.5 * (sr[0] + sr[n])
+            work_im[lane] = 0.5 * (sr[0] - sr[n])
+            for k in range(1, n):
+                xr, xi = sr[k], si[k]
+                cr, ci = sr[n - k], -si[n - k]  # conj X[n - k]
+                er, ei = 0.5 * (xr + cr), 0.5 * (xi + ci)
+                dr, di = 0.5 * (xr - cr), 0.5 * (xi - ci)
+                orr = dr * w_re[k] + di * w_im[k]  # O = d / W^k = d conj(W^k)
+                oi = di * w_re[k] - dr * w_im[k]
+                at = L * rev[k] + lane
+                work_re[at] = er - oi  # E + i O
+                work_im[at] = ei + orr
+        _cfft_permuted_lanes(work_re, work_im, lanes, -1.0)
+        for lane in range(rows):
+            o = out[r0 + lane]
+            for j in range(0, m - 1, 2):  # samples n + j, n + j + 1 = z[n/2 + j/2]
+                at = L * (h + j // 2) + lane
+                o[j] = work_re[at] * scale
+                o[j + 1] = work_im[at] * scale
+            if m % 2:
+                o[m - 1] = work_re[L * (h + (m - 1) // 2) + lane] * scale

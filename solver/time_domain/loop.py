@@ -38,7 +38,17 @@ from numba.extending import overload
 
 from solver import compile_lock
 from solver.contact_norm.stepping import norm_contact
-from solver.time_domain.block_fft import FftPlan, fft_plan, irfft_second_half, rfft_padded
+from solver.time_domain.block_fft import (
+    LANES,
+    FftPlan,
+    LanesPlan,
+    fft_plan,
+    irfft_rows,
+    irfft_second_half,
+    lanes_plan,
+    rfft_padded,
+    rfft_padded_rows,
+)
 
 HERTZ = 0
 LINEAR = 1
@@ -558,8 +568,9 @@ class Delay(NamedTuple):
     ``spec_re``, ``spec_im`` (nw, nw, P, J, B+1); input segment spectra ``ring_re``,
     ``ring_im`` (nw, P, J, B+1); the known half ``known_re``, ``known_im`` (nw, P, B+1)
     of the next segment (``S'_c``); the history spectrum ``acc_re``, ``acc_im``
-    (nw, B+1); ``shift`` (B+1,) ``(-1)^f``; the block FFT's tables ``plan``
-    (:mod:`.block_fft`) and its scratch ``work`` (2, B)."""
+    (nw, B+1); ``shift`` (B+1,) ``(-1)^f``; the block FFT's tables ``plan`` and
+    ``lanes`` (:mod:`.block_fft`), its scratch ``work`` (2, B) and, for the transforms
+    done :data:`.block_fft.LANES` at a time, ``work_lanes`` (2, LANES B)."""
 
     spec_re: np.ndarray
     spec_im: np.ndarray
@@ -572,6 +583,8 @@ class Delay(NamedTuple):
     shift: np.ndarray
     plan: FftPlan
     work: np.ndarray
+    lanes: LanesPlan
+    work_lanes: np.ndarray
 
 
 @numba.njit(cache=True, nogil=True)
@@ -613,6 +626,7 @@ def run_blocks(c_first, c_last, n_steps, delay: Delay, hist, u_block, ahead, ker
         delay.known_im,
     )
     shift, plan, work = delay.shift, delay.plan, delay.work
+    lanes, wl = delay.lanes, delay.work_lanes
     nw, n_ph, b = u_block.shape
     n_part = ring_re.shape[2]
     failures = 0
@@ -630,16 +644,23 @@ def run_blocks(c_first, c_last, n_steps, delay: Delay, hist, u_block, ahead, ker
                     r_re[f] = k_re[f]
                     r_im[f] = k_im[f]
         delay_line_sum(delay, c)
-        for i in range(nw):
-            irfft_second_half(delay.acc_re[i], delay.acc_im[i], plan, hist[i], work[0], work[1])
+        if nw > 1:  # the wheels' transforms LANES at a time (the same results)
+            irfft_rows(delay.acc_re, delay.acc_im, plan, lanes, hist, wl[0], wl[1])
+        else:
+            irfft_second_half(delay.acc_re[0], delay.acc_im[0], plan, hist[0], work[0], work[1])
         u_block[:] = 0.0
         ahead[:] = 0.0
         block = Block(start, stop, start, hist, True, u_block, ahead)
         failures += run_steps(block, kernels, excitation, vehicle, law, state)
+        if nw * n_ph > 1:  # the phases' transforms LANES at a time (the same results)
+            rfft_padded_rows(u_block.reshape((nw * n_ph, b)), plan, lanes,
+                             known_re.reshape((nw * n_ph, b + 1)),
+                             known_im.reshape((nw * n_ph, b + 1)), wl[0], wl[1])  # fmt: skip
+        else:
+            rfft_padded(u_block[0, 0], plan, known_re[0, 0], known_im[0, 0], work[0], work[1])
         for j in range(nw):
             for p in range(n_ph):
                 k_re, k_im = known_re[j, p], known_im[j, p]
-                rfft_padded(u_block[j, p], plan, k_re, k_im, work[0], work[1])
                 r_re, r_im = ring_re[j, p, slot], ring_im[j, p, slot]
                 for f in range(b + 1):
                     r_re[f] += shift[f] * k_re[f]
@@ -679,6 +700,7 @@ def run_fast(
     b = default_block(n_taps, n_ph) if block is None else int(block)
     spec = partition_spectra(taps, b)
     n_part = spec.shape[3]
+    plan = fft_plan(b)
     delay = Delay(
         np.ascontiguousarray(spec.real),
         np.ascontiguousarray(spec.imag),
@@ -686,8 +708,10 @@ def run_fast(
         *(np.zeros((nw, n_ph, b + 1)) for _ in range(2)),
         *(np.zeros((nw, b + 1)) for _ in range(2)),
         (-1.0) ** np.arange(b + 1),
-        fft_plan(b),
+        plan,
         np.empty((2, b)),
+        lanes_plan(plan),
+        np.zeros((2, LANES * b)),
     )
     state = _empty(problem)
     groups = _groups(problem)
