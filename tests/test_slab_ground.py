@@ -338,16 +338,21 @@ reads_small_slab_part = pytest.mark.xdist_group("test_slab_ground.small_slab_par
 class _CartesianKernel:
     """The ground kernel ``N(|k|)`` at one frequency on the uniform (k_x, k_y) grid of
     :func:`_cartesian_mobility` (``k1`` both ways, 0 outside ``|k| <= k_max``), evaluated
-    once per grid one k_y line at a time and kept for the parity classes that read it."""
+    once per grid and kept for the parity classes that read it. ``|k| = hypot(k_x, k_y)``
+    is symmetric in its arguments (bitwise), so each k_y line is evaluated from the
+    diagonal on and mirrored into its column: half the kernel evaluations (~5e6 points,
+    ``k1`` is not symmetric about 0), each value the one the whole line gives (the
+    kernel is elementwise)."""
 
     def __init__(self, model, frequency: float, spacing: float):
         k_max = model.quadrature.k_max
-        self.k1 = np.arange(-k_max, k_max + 0.5 * spacing, spacing)
-        self.rows = np.zeros((self.k1.size, self.k1.size), dtype=complex)
-        for row in range(self.k1.size):
-            kr = np.hypot(self.k1, self.k1[row])
-            inside = kr <= k_max
-            self.rows[row, inside] = model.kernel.flexibility(frequency, kr[inside])
+        self.k1 = k1 = np.arange(-k_max, k_max + 0.5 * spacing, spacing)
+        upper = np.zeros((k1.size, k1.size), dtype=complex)
+        for row in range(k1.size):
+            kr = np.hypot(k1[row:], k1[row])
+            inside = np.flatnonzero(kr <= k_max)
+            upper[row, row + inside] = model.kernel.flexibility(frequency, kr[inside])
+        self.rows = upper + np.triu(upper, 1).T  # + 0 on the diagonal and above: exact
         self.frequency, self.spacing = float(frequency), float(spacing)
 
 
@@ -363,15 +368,18 @@ def small_slab_part():
 def _cartesian_mobility(model, grid: _CartesianKernel, idx):
     """Plain eq. (1) of solver.slab_ground.mobility: (k_x, k_y) trapezoid over
     |k| <= k_max on a uniform grid (``grid``: its kernel values), nothing else
-    precomputed, one k_y line at a time."""
+    precomputed: ``sum_(k_y) Yt_i Yt_j sum_(k_x) N Xt_i Xt_j``, the inner sums of every
+    k_y line and mode pair (i, j) one product of the kernel grid with the pairs'
+    ``Xt_i Xt_j`` (its real and imaginary parts apart)."""
     from solver.slab_ground.plate_modes import mode_transform_1d
 
     modes, k1, spacing = model.modes, grid.k1, grid.spacing
     xt = mode_transform_1d(modes.n[idx], modes.length, k1)
     yt = mode_transform_1d(modes.m[idx], modes.width, k1)
-    out = np.zeros((idx.size, idx.size), dtype=complex)
-    for row in range(k1.size):
-        out += ((xt * grid.rows[row]) @ xt.T) * np.outer(yt[:, row], yt[:, row])
+    pairs_x = (xt[:, None, :] * xt[None, :, :]).reshape(-1, k1.size)  # (nc nc, nk)
+    pairs_y = (yt[:, None, :] * yt[None, :, :]).reshape(-1, k1.size)
+    inner = (grid.rows.real @ pairs_x.T) + 1j * (grid.rows.imag @ pairs_x.T)  # (nk, nc nc)
+    out = np.einsum("pr,rp->p", pairs_y, inner).reshape(idx.size, idx.size)
     return out * spacing**2 / (4.0 * np.pi**2)
 
 

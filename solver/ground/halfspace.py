@@ -29,6 +29,14 @@ def rayleigh_denominator(k: np.ndarray, k_p: complex, k_s: complex) -> np.ndarra
     return (2.0 * k * k - k_s * k_s) ** 2 - 4.0 * k * k * a * b  # Lamb (1904); Graff eq. 6.4.19
 
 
+def _denominator(kk: np.ndarray, a: np.ndarray, b: np.ndarray, k_s: complex) -> np.ndarray:
+    """:func:`rayleigh_denominator` from ``kk = k * k``, ``a`` and ``b`` already formed by
+    the caller (the kernels need ``a`` and ``b`` themselves): the same operations on the
+    same values, so bitwise its result (``2 k k`` and ``4 k k`` are exact multiples of
+    ``k k``), one square root and three products per point fewer."""
+    return (2.0 * kk - k_s * k_s) ** 2 - 4.0 * kk * a * b
+
+
 def surface_flexibility(medium: ComplexMedium, omega: float, k: np.ndarray) -> np.ndarray:
     """Surface vertical displacement per vertical traction, ``N(k, w)`` [m/Pa].
 
@@ -39,8 +47,9 @@ def surface_flexibility(medium: ComplexMedium, omega: float, k: np.ndarray) -> n
     if omega == 0.0:
         return medium.static_flexibility_factor() / k  # Boussinesq (1885), transformed
     k_p, k_s = medium.wavenumbers(omega)
-    a = np.sqrt(k * k - k_p * k_p)
-    f = rayleigh_denominator(k, k_p, k_s)
+    kk = k * k
+    a = np.sqrt(kk - k_p * k_p)
+    f = _denominator(kk, a, np.sqrt(kk - k_s * k_s), k_s)  # Graff eq. 6.4.19
     return -(k_s * k_s) * a / (medium.shear_modulus * f)  # Graff (1975) eq. 6.4.20
 
 
@@ -64,13 +73,14 @@ def depth_flexibility(
         nu = medium.poisson_ratio
         return (2.0 * (1.0 - nu) + k * z) * np.exp(-k * z) / (2.0 * mu * k)
     k_p, k_s = medium.wavenumbers(omega)
-    a = np.sqrt(k * k - k_p * k_p)
-    b = np.sqrt(k * k - k_s * k_s)
-    f = rayleigh_denominator(k, k_p, k_s)
+    kk = k * k
+    a = np.sqrt(kk - k_p * k_p)
+    b = np.sqrt(kk - k_s * k_s)
+    f = _denominator(kk, a, b, k_s)  # Graff eq. 6.4.19
     # (2k^2 - k_s^2) e^{-az} - 2k^2 e^{-bz} without the cancellation of its two terms at
     # k >> k_s: e^{-az} - e^{-bz} = e^{-bz} expm1(-(a - b) z), a - b = (k_s^2 - k_p^2) / (a + b)
     a_minus_b = (k_s * k_s - k_p * k_p) / (a + b)
-    top = 2.0 * k * k * np.exp(-b * z) * np.expm1(-a_minus_b * z) - k_s * k_s * np.exp(-a * z)
+    top = 2.0 * kk * np.exp(-b * z) * np.expm1(-a_minus_b * z) - k_s * k_s * np.exp(-a * z)
     return a * top / (mu * f)
 
 
