@@ -157,14 +157,21 @@ class TunnelReceiver:
         wavenumber ``kx`` [rad/m] and frequency ``omega`` [rad/s] > 0 [m/N per m]."""
         tunnel = self.track.tunnel
         xi = np.array([float(kx)])
-        modes = tunnel.pip.invert_modes(float(omega), xi, tunnel.n_modes)
+        # the wall modes and the soil's potentials of them from one evaluation of the
+        # soil's matrices (the compiled kernel the frequency blocks use, TunnelModel.block)
+        modes, amp = tunnel.pip.invert_modes_and_amplitudes(float(omega), xi, tunnel.n_modes)
         h_inv = modes[:, :, 0].sum(axis=1)
         _, to_invert = self.track.chain(float(omega), xi, h_inv)
         if self.on_wall:
             kern = vertical_at(modes, np.array([float(self.receiver.tunnel_wall_angle)]))[0, 0]
         elif self.depth:
             kern = tunnel.point_kernel_at(
-                float(omega), xi, modes, self._point(), ky_edges=_graded_edges(float(kx))
+                float(omega),
+                xi,
+                modes,
+                self._point(),
+                ky_edges=_graded_edges(float(kx)),
+                amplitudes=amp,
             )[0, 0]
         else:
             kern = tunnel.surface_kernel_at(
@@ -173,6 +180,7 @@ class TunnelReceiver:
                 modes,
                 np.array([float(self.receiver.y or 0.0)]),
                 ky_edges=_graded_edges(float(kx)),
+                amplitudes=amp,
             )[0, 0]
         return complex(to_invert[0] * kern)
 
