@@ -33,6 +33,10 @@ from solver.track.kernel import polyval
 from solver.tunnel.model import TunnelModel
 from solver.tunnel.wavenumber import Quadrature, panel_quadrature
 
+#: rail and wall responses :class:`TunnelTrack` keeps for later calls with the same
+#: frequencies and distances (a run's wheels, other vehicles on the same track)
+KEPT_RESPONSES = 64
+
 
 def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
     """The not-a-knot cubic spline through ``(x, y)`` evaluated at ``xq`` (the end
@@ -170,13 +174,34 @@ class TunnelTrack:
     def transfer_receptance(
         self, frequency: np.ndarray, x_load: float, x_response: np.ndarray
     ) -> np.ndarray:
-        """Rail displacement at ``x_response`` [m] per unit force at ``x_load`` [m], (nf, nx)."""
+        """Rail displacement at ``x_response`` [m] per unit force at ``x_load`` [m], (nf, nx).
+
+        It depends on the distances ``x_response - x_load`` alone: those of the latest
+        grids are kept (:meth:`_kept`), so vehicles run on this track with the same wheel
+        spacing (``solver.tunnel.study.wall_levels``' variants) reuse them (a copy)."""
         x = np.atleast_1d(np.asarray(x_response, dtype=float)) - float(x_load)
-        out = np.empty((np.size(frequency), x.size), dtype=complex)
-        for i, f in enumerate(np.atleast_1d(frequency)):
-            b = self._block(f)
-            out[i] = b["rule"].inverse(b["rail"], x) + b["tail"] * (np.abs(x) < 1e-9)
-        return out
+        frequency = np.atleast_1d(np.asarray(frequency, dtype=float))
+
+        def compute() -> np.ndarray:
+            out = np.empty((frequency.size, x.size), dtype=complex)
+            for i, f in enumerate(frequency):
+                b = self._block(f)
+                out[i] = b["rule"].inverse(b["rail"], x) + b["tail"] * (np.abs(x) < 1e-9)
+            return out
+
+        return self._kept(("rail", frequency.tobytes(), x.tobytes()), compute)
+
+    def _kept(self, key: tuple, compute) -> np.ndarray:
+        """``compute()``'s array, kept under ``key`` for the track's later calls with the
+        same arguments (at most ``KEPT_RESPONSES`` kept; each caller gets a copy)."""
+        kept = self.__dict__.setdefault("_kept_responses", {})
+        hit = kept.get(key)
+        if hit is None:
+            hit = compute()
+            if len(kept) >= KEPT_RESPONSES:
+                kept.clear()
+            kept[key] = hit
+        return hit.copy()
 
     def invert_force_kernel(self, frequency: float) -> tuple[Quadrature, np.ndarray]:
         """(track rule, force on the invert per unit rail force ``T(xi)``) at ``frequency``."""
@@ -208,14 +233,19 @@ class TunnelTrack:
         """Downward wall displacement at angles ``theta`` [rad] and distances ``dx`` [m]
         from the rail force, per unit rail force (both rails loaded), (nf, npoints)."""
         theta = np.atleast_1d(np.asarray(theta, dtype=float))
-        dx = np.broadcast_to(np.asarray(dx, dtype=float), theta.shape)
-        out = np.empty((np.size(frequency), theta.size), dtype=complex)
-        for i, f in enumerate(np.atleast_1d(frequency)):
-            rule, t = self.invert_force_kernel(f)
-            kern = self._kernel(f, "wall", theta, t)
-            cosx = np.cos(np.outer(rule.xi, dx))
-            out[i] = np.einsum("xp,x,xp->p", kern, rule.weight, cosx)
-        return out
+        dx = np.ascontiguousarray(np.broadcast_to(np.asarray(dx, dtype=float), theta.shape))
+        frequency = np.atleast_1d(np.asarray(frequency, dtype=float))
+
+        def compute() -> np.ndarray:
+            out = np.empty((frequency.size, theta.size), dtype=complex)
+            for i, f in enumerate(frequency):
+                rule, t = self.invert_force_kernel(f)
+                kern = self._kernel(f, "wall", theta, t)
+                cosx = np.cos(np.outer(rule.xi, dx))
+                out[i] = np.einsum("xp,x,xp->p", kern, rule.weight, cosx)
+            return out
+
+        return self._kept(("wall", frequency.tobytes(), theta.tobytes(), dx.tobytes()), compute)
 
     def surface_transfer(self, frequency: np.ndarray, y: np.ndarray, dx: np.ndarray) -> np.ndarray:
         """Vertical ground-surface displacement at lateral offsets ``y`` [m] and distances
