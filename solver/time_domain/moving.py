@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.interfaces import TrackModel
+from solver.time_domain import least_squares
 from solver.time_domain.causal_fit import WEIGHT_POWER, TrackFit, receptances, static_target
 from solver.time_domain.green import (
     causality_error,
@@ -37,7 +38,6 @@ from solver.time_domain.green import (
 from solver.time_domain.rational import (
     discrete_basis,
     discrete_powers,
-    fit_discrete,
     zero_imag_rows,
 )
 from solver.track import periodic
@@ -325,8 +325,7 @@ def fitted_kernels(
             if distances[d] == 0.0:  # the wheel itself: the point model's direct term
                 c0 = float(fit.discrete.constant[p])
             else:
-                c0 = float(fit_discrete(fit.frequency, alpha[:, d, 0], fit.poles, dt,
-                                        weight).constant[0])  # fmt: skip
+                c0 = grid_fit.direct_term(alpha[:, d, 0], weight)
             res = grid_fit.residues(alpha[:, d], weight, c0)  # (n_grid, n)
             if speed == 0.0:
                 taps[p, d] = (powers @ res[0]).real
@@ -377,6 +376,21 @@ class _FixedConstantFit:
         self.zero_rows = zero_imag_rows(
             fit.passive_frequency, fit.passive_weight, self.real, self.cplx, dt
         )
+        self._phi_direct: np.ndarray | None = None  # with the direct term's column
+
+    def direct_term(self, response: np.ndarray, weight: np.ndarray) -> float:
+        """The direct term [m/N] of ``fit_discrete(fit.frequency, response, fit.poles,
+        dt, weight)`` (residues and direct term fitted, no ``Im H_d = 0`` rows) for one
+        response (nf,) [m/N], weight (nf,): the same least squares
+        (:func:`~.least_squares.weighted_lstsq`) on the same basis, which is built once
+        here instead of once per response distance."""
+        if self._phi_direct is None:
+            ones = np.ones((self.phi.shape[0], 1))
+            self._phi_direct = np.concatenate([self.phi, ones], axis=1)
+        b = np.asarray(response, dtype=complex).reshape(-1, 1)
+        w = np.asarray(weight, dtype=float)
+        coef = least_squares.weighted_lstsq(self._phi_direct, b, w, None)
+        return float(coef[self.phi.shape[1]].astype(float)[0])
 
     def residues(self, response: np.ndarray, weight: np.ndarray, constant: float) -> np.ndarray:
         """Complex residues ``c_k`` (n_resp, n_poles) [m/N] of the columns of ``response``
