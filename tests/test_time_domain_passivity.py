@@ -135,3 +135,25 @@ def test_a_passive_matrix_is_left_alone():
     again, report = pv.enforce(fixed, *args)
     assert report.passive and report.iterations == 0 and report.change == 0.0
     np.testing.assert_array_equal(again, fixed)
+
+
+def test_cost_factor_is_the_triangle_of_the_whole_weighted_basis():
+    """The cost's triangle by blocks (``_cost_factor``: blocked Householder QR of
+    ``COST_BLOCK``-row blocks, then of their stacked triangles) is ``R`` of one QR of
+    ``[W Phi / c; RIDGE I]`` (``scipy.linalg.qr``, LAPACK dgeqrf) up to the signs of its
+    rows, to 1e-12 of its largest entry, with a last block shorter than the others: the
+    same cost ``|R y|^2`` for every ``y``."""
+    import scipy.linalg
+
+    rng = np.random.default_rng(4)
+    nf, n = 3 * pv.COST_BLOCK + 517, 40
+    phi = rng.standard_normal((nf, n)) + 1j * rng.standard_normal((nf, n))
+    phi *= np.logspace(0, -4, n)[None, :]
+    weight = np.exp(rng.uniform(-3.0, 0.0, nf))
+    r, scale = pv._cost_factor(*pv._cost_rows(phi), weight)
+    a = weight[:, None] * phi / scale
+    whole = np.vstack([a.real, a.imag, pv.RIDGE * np.eye(n)])
+    ref = scipy.linalg.qr(whole, mode="r")[0][:n]
+    signs = np.sign(np.diag(r)) * np.sign(np.diag(ref))
+    assert np.max(np.abs(signs[:, None] * r - ref)) < 1e-12 * np.abs(ref).max()
+    np.testing.assert_allclose(scale, np.linalg.norm(weight[:, None] * phi, axis=0), rtol=1e-13)

@@ -78,6 +78,8 @@ RIDGE = 1e-6
 LOW_POINTS = 60
 #: rows (frequencies) per block of the cost's tall-skinny QR (:func:`_cost_factor`)
 COST_BLOCK = 2048
+#: block size of the Householder QR of those blocks (LAPACK dgeqrt's compact WY)
+QR_BLOCK = 32
 
 
 @dataclass(frozen=True)
@@ -426,22 +428,34 @@ def _cost_factor(
     scale = np.sqrt(np.einsum("fn,f->n", phi_abs2, weight**2))
     scale[scale == 0.0] = 1.0
     tri = []
+    # each block's real and imaginary rows written into one column-major buffer, which
+    # LAPACK factors in place (not a C-ordered block, that its wrapper would copy)
+    block = np.empty((2 * COST_BLOCK, n), order="F")
     for i in range(0, phi.shape[0], COST_BLOCK):
         a = weight[i : i + COST_BLOCK, None] * phi[i : i + COST_BLOCK] / scale
-        tri.append(_triangle(np.concatenate([a.real, a.imag], axis=0)))
+        rows = a.shape[0]
+        out = block if rows == COST_BLOCK else np.empty((2 * rows, n), order="F")
+        out[:rows] = a.real
+        out[rows:] = a.imag
+        tri.append(_triangle(out))
     tri.append(RIDGE * np.eye(n))
-    return _triangle(np.vstack(tri))[:n], scale
+    stacked = np.empty((sum(t.shape[0] for t in tri), n), order="F")
+    return _triangle(np.concatenate(tri, axis=0, out=stacked))[:n], scale
 
 
 def _triangle(a: np.ndarray) -> np.ndarray:
-    """The triangle ``R`` (min(m, n), n) of the Householder QR of ``a`` (m, n) (LAPACK
-    ``dgeqrf``, as ``scipy.linalg.qr(a, mode="r")``, without its triangle of the whole)."""
-    from scipy.linalg.lapack import dgeqrf
+    """The triangle ``R`` (min(m, n), n) of the Householder QR of ``a`` (m, n), which it
+    overwrites when column-major: LAPACK ``dgeqrt``, the reflectors applied
+    ``QR_BLOCK`` at a time (compact WY, level-3 BLAS; Schreiber & Van Loan 1989). The
+    ``R`` of ``dgeqrf`` (``scipy.linalg.qr(a, mode="r")``) to round-off: ``dgeqrf``
+    applies them one by one below its crossover of 128 columns (level-2 BLAS), 2.3x the
+    CPU on the cost's 4096 x 96 blocks."""
+    from scipy.linalg.lapack import dgeqrt
 
-    qr, _, _, info = dgeqrf(a, overwrite_a=True)
+    qr, _, info = dgeqrt(min(QR_BLOCK, *a.shape), np.asfortranarray(a), overwrite_a=True)
     if info != 0:
-        raise np.linalg.LinAlgError(f"dgeqrf failed (info {info})")
-    return np.triu(qr[: min(a.shape)])
+        raise np.linalg.LinAlgError(f"dgeqrt failed (info {info})")
+    return np.triu(qr[: min(a.shape)])  # a copy: ``a`` may be reused
 
 
 def _round(h, basis, frequency, lead_index, count, dt, factor, margin):
