@@ -51,7 +51,7 @@ def _lagrange_matrix(nodes: np.ndarray, points: np.ndarray) -> np.ndarray:
     np.fill_diagonal(diff, 1.0)
     bary = 1.0 / np.prod(diff, axis=1)
     d = points[:, None] - nodes[None, :]
-    exact = np.isclose(d, 0.0, atol=1e-15)
+    exact = np.abs(d) <= 1e-15  # np.isclose(d, 0, atol=1e-15) for finite d, without its checks
     d = np.where(exact, 1.0, d)
     terms = bary[None, :] / d
     out = terms / terms.sum(axis=1, keepdims=True)  # barycentric formula, 2nd form

@@ -24,7 +24,7 @@ from solver.scenario import Ground, Scenario, SlabPlate, Track
 from solver.slab_ground.plate_modes import mode_shape_1d
 from solver.slab_ground.rail_beam import BeamRail
 from solver.slab_ground.rail_springs import SimplifiedRail
-from solver.slab_ground.slab import Discretisation, SlabGround
+from solver.slab_ground.slab import Discretisation, SlabGround, block_index
 
 #: frequency nodes of the rail's load spreading on long grids with viscous pads
 SPREAD_NODES = 33
@@ -151,7 +151,9 @@ class SlabOnGround:
             q_parts = []
             for idx, cols, gamma, s_c, p in parts:
                 q_c = b.class_displacements(idx, cols, gamma, s_c, p, rhs)
-                retained[:, cols[:, None], cols[None, :]] += rhs[np.ix_(idx, cols)].T[None] @ q_c
+                # the (cols, cols) block, a strided view where cols are evenly spaced
+                block = block_index(cols, cols)
+                retained[block] += rhs[np.ix_(idx, cols)].T[None] @ q_c
                 q_parts.append(q_c)
             h[sl] = b.add_line_residual(frequency[sl], retained)
             if x_load is not None:

@@ -399,7 +399,7 @@ class SlabGround:
             q = np.zeros((nf, self.modes.count, rhs.shape[1]), dtype=complex)
             s = np.zeros_like(q)
             for idx, cols, gamma, s_c, _ in parts:
-                block = _block(idx, cols)
+                block = block_index(idx, cols)
                 s[block] = s_c
                 q[block] = (gamma @ s_c) / norm[idx][None, :, None]
             yield sl, q, s
@@ -475,15 +475,23 @@ class SlabGround:
         (``|F - M s| < CANCELLATION (|F| + |M s|)``: the ground carries the load, a
         mode of small ``|p|`` at low frequency) or ``p = 0`` (the rigid mode at 0 Hz), the
         mode's row is ``Gamma s_c / M`` as before; so every entry is within
-        ``~eps / CANCELLATION`` of the product's (round-off)."""
+        ``~eps / CANCELLATION`` of the product's (round-off). The test reads the loaded
+        entries only (``F != 0``: one per mode for the unit line loads), and ``q`` is
+        formed in one array, ``M s``, then ``F - M s``, then the division, in place
+        (the same values as three new arrays)."""
         norm = self.modes.norm[idx]
-        load = rhs[np.ix_(idx, cols)][None]  # (1, nc, ncols)
-        ms = norm[None, :, None] * s_c
-        diff = load - ms
+        load = rhs[np.ix_(idx, cols)]  # (nc, ncols)
+        ii, jj = np.nonzero(load)  # the loaded entries, where the test applies
+        ms_at = norm[ii][None, :] * s_c[:, ii, jj]  # (chunk, nnz): M s there
+        q = np.multiply(norm[None, :, None], s_c)  # M s, then F - M s, then q
+        np.subtract(load[None], q, out=q)
+        diff_at = q[:, ii, jj]
         with np.errstate(divide="ignore", invalid="ignore"):
-            q = diff / (p * norm[None, :])[:, :, None]
-        cancels = np.abs(diff) < CANCELLATION * (np.abs(load) + np.abs(ms))
-        rows = np.flatnonzero(np.any(cancels & (load != 0), axis=(0, 2)) | np.any(p == 0, axis=0))
+            np.divide(q, (p * norm[None, :])[:, :, None], out=q)
+        cancels = np.abs(diff_at) < CANCELLATION * (np.abs(load[ii, jj])[None, :] + np.abs(ms_at))
+        hit = np.zeros(idx.size, dtype=bool)
+        hit[ii[np.any(cancels, axis=0)]] = True
+        rows = np.flatnonzero(hit | np.any(p == 0, axis=0))
         if rows.size:
             q[:, rows] = (gamma[:, rows] @ s_c) / norm[rows][None, :, None]
         return q
@@ -599,7 +607,7 @@ class SlabGround:
         return out
 
 
-def _block(rows: np.ndarray, cols: np.ndarray) -> tuple:
+def block_index(rows: np.ndarray, cols: np.ndarray) -> tuple:
     """The index of the (rows, cols) block of a stacked (nf, nm, nr) array: slices where the
     indices are evenly spaced (a parity class's modes are contiguous, its line loads every
     other x-mode number), so the block is a strided view instead of a gathered copy."""
