@@ -309,9 +309,9 @@ def pytest_unconfigure(config) -> None:
 # for it, not at the teardown of the service's last user).
 
 _TICK = os.sysconf("SC_CLK_TCK")
-#: this process's descendants as last found, and when (a full /proc scan costs ~4 ms: at
-#: most one every RESCAN_S; between scans the known ones are read, and a process that
-#: ends is counted in its parent's reaped children)
+#: this process's descendants as last found, and when (at most one search every
+#: RESCAN_S; between searches the known ones are read, and a process that ends is
+#: counted in its parent's reaped children)
 _TREE: dict = {"pids": [], "at": -1e9}
 RESCAN_S = 1.0
 
@@ -324,23 +324,59 @@ def _stat(pid: int) -> list[str] | None:
         return None
 
 
-def _descendants() -> list[int]:
-    now = time.monotonic()
-    if now - _TREE["at"] >= RESCAN_S:
-        children: dict[int, list[int]] = {}
+def _children_of(pid: int) -> list[int] | None:
+    """The children of ``pid`` from its threads' ``/proc/PID/task/TID/children`` (Linux
+    3.5+, CONFIG_PROC_CHILDREN); [] for a process gone meanwhile; None where the kernel
+    has no such files."""
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return [] if os.path.isdir("/proc/self/task") else None
+    out: list[int] = []
+    for task in tasks:
         try:
-            names = os.listdir("/proc")
+            with open(f"/proc/{pid}/task/{task}/children") as f:
+                out += map(int, f.read().split())
+        except FileNotFoundError:
+            if task == str(pid):
+                return None  # no children files in this kernel
         except OSError:
-            names = []
-        for name in names:
-            if name.isdigit() and (fields := _stat(int(name))):
-                children.setdefault(int(fields[1]), []).append(int(name))
-        found, stack = [], list(children.get(os.getpid(), ()))
+            pass  # a thread that ended meanwhile
+    return out
+
+
+def _search_descendants() -> list[int]:
+    """This process's descendants: the tree walked down from this process through the
+    children files (a read per thread of this process and of its descendants: 1.2-1.4 ms
+    with a session service's four processes, load ~10; the same pids), else through
+    every process's stat in /proc (9.5-11.4 ms on that host, ~130 processes)."""
+    found, stack = [], _children_of(os.getpid())
+    if stack is not None:
         while stack:
             pid = stack.pop()
             found.append(pid)
-            stack.extend(children.get(pid, ()))
-        _TREE.update(pids=found, at=now)
+            stack.extend(_children_of(pid) or ())
+        return found
+    children: dict[int, list[int]] = {}
+    try:
+        names = os.listdir("/proc")
+    except OSError:
+        names = []
+    for name in names:
+        if name.isdigit() and (fields := _stat(int(name))):
+            children.setdefault(int(fields[1]), []).append(int(name))
+    stack = list(children.get(os.getpid(), ()))
+    while stack:
+        pid = stack.pop()
+        found.append(pid)
+        stack.extend(children.get(pid, ()))
+    return found
+
+
+def _descendants() -> list[int]:
+    now = time.monotonic()
+    if now - _TREE["at"] >= RESCAN_S:
+        _TREE.update(pids=_search_descendants(), at=now)
     return _TREE["pids"]
 
 
