@@ -101,7 +101,8 @@ class Service:
         self.log = (data_dir / "service.log").open("wb")
         self.proc: subprocess.Popen | None = None
 
-    def start(self, timeout: float = 90.0) -> Service:
+    def spawn(self) -> Service:
+        """``railvib serve`` started, not waited for (:meth:`start` waits until healthy)."""
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "app.cli", "serve", "--port", str(self.port), *self.args],
             env=self.env,
@@ -110,6 +111,11 @@ class Service:
             stderr=subprocess.STDOUT,
             start_new_session=True,
         )
+        return self
+
+    def start(self, timeout: float = 90.0) -> Service:
+        self.spawn()
+        assert self.proc is not None
         deadline = time.monotonic() + timeout
         # one client for all the polls: each ``httpx.get`` builds a client and its SSL
         # context (~28 ms of CPU). Polled every START_POLL_S: until uvicorn listens a poll

@@ -233,7 +233,9 @@ def test_every_shared_scenario_succeeds_through_the_service(embedded_service, ch
             assert key in summary, (name, key)
 
 
-def test_railvib_submit_waits_with_progress_and_writes_the_result(embedded_service, tmp_path):
+def test_railvib_submit_waits_with_progress_and_writes_the_result(
+    embedded_service, tmp_path, capsys
+):
     import json
     import subprocess
     import sys
@@ -252,13 +254,18 @@ def test_railvib_submit_waits_with_progress_and_writes_the_result(embedded_servi
     assert "succeeded" in r.stderr and "%" in r.stderr
     doc = json.loads(out.read_text())
     assert doc["schema_version"] == 1 and doc["series"]
+    # the refused one in this process (main's return value is the console script's exit
+    # status; the installed command's exit path is the one above): an interpreter start
+    # and the command's imports less (~0.3 s of CPU)
+    from app.cli import main
+
     bad = tmp_path / "bad.json"
     raw = light_scenario()
     raw["speed"] = "-3 km/h"
     bad.write_text(json.dumps(raw))
-    r = subprocess.run([str(exe), "submit", str(bad), "--url", embedded_service.url],
-                       capture_output=True, text=True, timeout=60)  # fmt: skip
-    assert r.returncode == 2 and "speed" in r.stderr
+    capsys.readouterr()
+    assert main(["submit", str(bad), "--url", embedded_service.url]) == 2
+    assert "speed" in capsys.readouterr().err
 
 
 def _children(pid: int) -> list[int]:
@@ -267,14 +274,56 @@ def _children(pid: int) -> list[int]:
     return processes(parent=pid, zombies=True)
 
 
-def test_the_worker_does_not_outlive_a_killed_server(tmp_path):
-    """``railvib serve`` killed outright (no clean-up runs): its worker and the worker's
-    pool children end within seconds instead of living on as orphans."""
-
-    svc = Service(tmp_path).start()
+def _kids(pid: int) -> list[int]:
+    """The children of ``pid`` from its threads' ``/proc/PID/task/TID/children`` (no scan
+    of every process's stat as :func:`_children` makes, ~10 ms on a busy host: this is
+    polled), else :func:`_children`."""
     try:
+        out = []
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children") as f:
+                out += [int(x) for x in f.read().split()]
+        return out
+    except OSError:
+        return _children(pid)
+
+
+def _roles(pid: int) -> dict[str, int]:
+    """The children of ``railvib serve`` ``pid`` by role: "worker", "beat"."""
+    roles = {}
+    for child in _kids(pid):
+        try:
+            argv = open(f"/proc/{child}/cmdline", "rb").read().split(b"\0")
+        except OSError:
+            continue
+        for role in ("worker", "beat"):
+            if role.encode() in argv:
+                roles[role] = child
+    return roles
+
+
+def test_the_worker_does_not_outlive_a_killed_server(tmp_path):
+    """``railvib serve`` killed outright (no clean-up runs): its worker, the worker's
+    pool children and its beat end within seconds instead of living on as orphans.
+
+    Killed as soon as that family is there (the worker's pool child forked, so the
+    worker has started Celery), not once /health answers: each child watches serve
+    itself (``app.cli._exit_with_parent``, set up before its imports; a serve already
+    gone is seen by its parent pid), whatever serve was doing, so the API's import,
+    its app and the worker's first heartbeat (~1 s of CPU) are not waited for."""
+
+    svc = Service(tmp_path).spawn()
+    try:
+        deadline = time.monotonic() + 90
+        while True:
+            assert svc.proc.poll() is None, svc.read_log()[-3000:]
+            roles = _roles(svc.proc.pid)
+            pool = _kids(roles["worker"]) if "worker" in roles else []
+            if "beat" in roles and pool:
+                break
+            assert time.monotonic() < deadline, f"no worker pool and beat: {roles}"
+            time.sleep(0.05)
         workers = _children(svc.proc.pid)
-        assert workers, "serve started no worker"
         family = workers + [c for w in workers for c in _children(w)]
         count_cpu_of_family(svc.proc.pid)  # its orphans' CPU (--durations-cpu)
         os.kill(svc.proc.pid, signal.SIGKILL)
