@@ -21,7 +21,6 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 from sqlalchemy import update
 
@@ -37,17 +36,49 @@ def processes(
     *, parent: int | None = None, group: int | None = None, zombies: bool = False
 ) -> list[int]:
     """The PIDs of this host's processes with parent ``parent`` and/or in process group
-    ``group`` (Linux ``/proc``; zombies left out unless ``zombies``)."""
-    out = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
+    ``group`` (Linux ``/proc``; zombies left out unless ``zombies``).
+
+    With ``parent`` the candidates are its threads' ``/proc/PID/task/TID/children``
+    (Linux 3.5+), else every process of the host: ~0.1 ms instead of ~10-33 ms for a
+    host's ~130 processes at load ~9 (a stat read per process, once through pathlib)."""
+    candidates = _children_files(parent) if parent is not None else None
+    if candidates is None:
         try:
-            state, ppid, pgid = stat.read_text().rsplit(")", 1)[1].split()[:3]
+            candidates = [int(n) for n in os.listdir("/proc") if n.isdigit()]
+        except OSError:
+            return []
+    out = []
+    for pid in candidates:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                state, ppid, pgid = f.read().rsplit(")", 1)[1].split()[:3]
         except (OSError, ValueError):
             continue
         if state == "Z" and not zombies:
             continue
         if (parent is None or int(ppid) == parent) and (group is None or int(pgid) == group):
-            out.append(int(stat.parent.name))
+            out.append(pid)
+    return out
+
+
+def _children_files(pid: int) -> list[int] | None:
+    """The children of ``pid`` listed by its threads' ``/proc/PID/task/TID/children``;
+    None where these files are missing (a kernel without CONFIG_PROC_CHILDREN, or a
+    process gone: :func:`processes` then reads every process)."""
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return None
+    out: list[int] = []
+    for task in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{task}/children") as f:
+                out += map(int, f.read().split())
+        except FileNotFoundError:
+            if task == str(pid):
+                return None
+        except OSError:
+            pass  # a thread that ended meanwhile
     return out
 
 

@@ -274,24 +274,10 @@ def _children(pid: int) -> list[int]:
     return processes(parent=pid, zombies=True)
 
 
-def _kids(pid: int) -> list[int]:
-    """The children of ``pid`` from its threads' ``/proc/PID/task/TID/children`` (no scan
-    of every process's stat as :func:`_children` makes, ~10 ms on a busy host: this is
-    polled), else :func:`_children`."""
-    try:
-        out = []
-        for task in os.listdir(f"/proc/{pid}/task"):
-            with open(f"/proc/{pid}/task/{task}/children") as f:
-                out += [int(x) for x in f.read().split()]
-        return out
-    except OSError:
-        return _children(pid)
-
-
 def _roles(pid: int) -> dict[str, int]:
     """The children of ``railvib serve`` ``pid`` by role: "worker", "beat"."""
     roles = {}
-    for child in _kids(pid):
+    for child in _children(pid):
         try:
             argv = open(f"/proc/{child}/cmdline", "rb").read().split(b"\0")
         except OSError:
@@ -318,7 +304,7 @@ def test_the_worker_does_not_outlive_a_killed_server(tmp_path):
         while True:
             assert svc.proc.poll() is None, svc.read_log()[-3000:]
             roles = _roles(svc.proc.pid)
-            pool = _kids(roles["worker"]) if "worker" in roles else []
+            pool = _children(roles["worker"]) if "worker" in roles else []
             if "beat" in roles and pool:
                 break
             assert time.monotonic() < deadline, f"no worker pool and beat: {roles}"
