@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.time_domain import householder, least_squares
+from solver.time_domain.normalise import normalised_rows
 
 #: relative imaginary part below which a pole is taken as real
 _REAL_TOLERANCE = 1e-9
@@ -190,38 +191,38 @@ def relocate_poles(
     owner = _weight_owners(weight)  # each response's first response of its weight
     counts = np.bincount(owner, minlength=n_resp)
     kept: dict[int, householder.SharedLeft] = {}  # the shared weights' reflectors, by owner
-    left = np.empty((2 * nf, offs))
-    right = np.empty((2 * nf, n + 1))
+    # the blocks' real rows, column-normalised, written in one compiled pass each where
+    # LAPACK factors them (normalise.normalised_rows: NumPy's values bit for bit, without
+    # its five passes and temporaries; 2 nf x 2 n per response, issue 15)
     left_f = np.empty((2 * nf, offs), order="F")
+    left_norms = np.empty(offs)
     a_f = np.empty((2 * nf, n_col), order="F")
     right_f = a_f[:, offs:]
+    phi_f = np.asfortranarray(phi)  # each column one run for normalised_rows
+    product = np.empty((nf, n), dtype=complex, order="F")
+    ones = np.ones(nf)
+    unit = np.ones((nf, 1), dtype=complex)
     lwork = None
     w_left = None
     reflectors = None
     for m in range(n_resp):
-        w = weight[:, m][:, None]
+        w = np.ascontiguousarray(weight[:, m])
         if owner[m] in kept:  # a later response of a weight whose reflectors are made
             reflectors = kept[owner[m]]
             w_left = None  # left_f no longer this weight's block: made anew when needed
         elif w_left is None or not np.array_equal(w, w_left):
             w_left = w
-            _put(left, 0, w * phi)
-            if constant:
-                left[:nf, n], left[nf:, n] = w[:, 0], 0.0
-            left_norms = np.linalg.norm(left, axis=0)
-            left_norms[left_norms == 0.0] = 1.0
-            np.divide(left, left_norms, out=left_f)
+            normalised_rows(phi_f, w, left_f[:, :n], left_norms[:n])  # [w phi]
+            if constant:  # [w; 0]
+                normalised_rows(unit, w, left_f[:, n:], left_norms[n:])
             reflectors = None
             if shared and counts[owner[m]] >= SHARED_RESPONSES:
                 reflectors = householder.SharedLeft(left_f, n + 1)
                 kept[int(owner[m])] = reflectors
-        h = response[:, m][:, None]
-        wh = -w * h
-        _put(right, 0, wh * phi)
-        _put(right, n, wh)
-        norms = np.linalg.norm(right, axis=0)
-        norms[norms == 0.0] = 1.0
-        np.divide(right, norms, out=right_f)
+        wh = -w[:, None] * response[:, m][:, None]
+        norms = np.empty(n + 1)
+        normalised_rows(np.multiply(wh, phi_f, out=product), ones, right_f[:, :n], norms[:n])
+        normalised_rows(wh, ones, right_f[:, n:], norms[n:])
         scale += float(np.sum((weight[:, m] * np.abs(response[:, m])) ** 2))
         if reflectors is not None:
             rows.append(reflectors.triangle(right_f) * norms)
