@@ -158,6 +158,12 @@ def test_a_frozen_broker_fails_no_request_and_every_job_is_queued(postgres_url, 
             time.sleep(FROZEN_S)
             proxy.thaw()
             time.sleep(WARM_S)
+            # on a loaded machine (load ~6) the 16 clients had had only 10 submits answered
+            # by now: the clients go on until at least one per client has been accepted
+            # (the count is checked below), not for a fixed time
+            enough = time.monotonic() + 60
+            while statuses["submit 202"] < CLIENTS and time.monotonic() < enough:
+                time.sleep(0.05)
             stop.set()
             for w in workers:
                 w.join(60)
