@@ -8,6 +8,7 @@ import pytest
 from solver.ground import complex_medium, surface_green
 from solver.scenario import Ground, Medium, Rail, SlabPlate, Spring, Track
 from solver.slab_ground.model import Discretisation, SlabOnGround
+from solver.slab_ground.rail_beam import BeamRail
 from solver.slab_ground.rail_springs import SimplifiedRail
 
 STIFF_SOIL = Medium(200.0, 400.0, 2000.0)  # nu = 1/3, G = 80 MPa, undamped (static tests)
@@ -173,6 +174,35 @@ def test_slab_receptance_is_reciprocal_and_interpolates():
     assert np.allclose(head, exact[:, 0, 0] + pad, rtol=0.01, atol=0.0)
     one = model.transfer_receptance(f, 0.3, x)
     assert np.allclose(one, model.receptance_matrix(f, [0.3], x)[:, 0, :], rtol=1e-12, atol=0.0)
+
+
+@pytest.mark.parametrize("rail_model", ["simplified_springs", "viscous_pads", "beam"])
+def test_offset_receptances_are_the_loads_one_by_one(rail_model):
+    """``offset_receptances`` (the time domain's kernels: several loads, responses at the
+    same offsets from each) shares the coupling solve, H's product and the frequency
+    interpolation between the loads; each load's responses must be its own
+    ``transfer_receptance`` to round-off of the shared products (several right-hand
+    sides at once; bitwise on the tram slabs' point receptances)."""
+    damping = 1e5 if rail_model == "viscous_pads" else 0.0
+    track = Track(
+        "slab_on_ground",
+        "continuous",
+        Rail(210e9 * 3055e-8, 60.0, 0.01),
+        Spring(102e6, damping, 0.25, per_seat=False),
+        rail_model="beam" if rail_model == "beam" else None,
+    )
+    rail = BeamRail(track) if rail_model == "beam" else SimplifiedRail(track)
+    model = SlabOnGround(SMALL, Ground(SOFT), rail, 40.0, Discretisation(mode_factor=1.5),
+                         internal_step=2.0)  # fmt: skip
+    f = np.array([0.0, 3.3, 17.5, 40.0, 61.0])
+    x = np.array([-2.0, 0.3, 0.31, 4.0])
+    point = model.offset_receptances(f, x, np.zeros(1))[:, :, 0]
+    one = np.stack([model.transfer_receptance(f, xi, [xi])[:, 0] for xi in x], axis=1)
+    assert np.allclose(point, one, rtol=1e-12, atol=0.0)
+    offsets = np.array([-0.6, 0.0, 0.45, 1.5])
+    both = model.offset_receptances(f, x, offsets)
+    one = np.stack([model.transfer_receptance(f, xi, xi + offsets) for xi in x], axis=1)
+    assert np.allclose(both, one, rtol=1e-12, atol=0.0)
 
 
 def test_far_ground_response_of_a_compact_slab_is_the_point_green_function():

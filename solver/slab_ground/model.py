@@ -349,6 +349,40 @@ class SlabOnGround:
         """Rail displacement at ``x_response`` per unit force at ``x_load`` [m/N], (nf, nx)."""
         return self.receptance_matrix(frequency, np.array([float(x_load)]), x_response)[:, 0, :]
 
+    def offset_receptances(
+        self, frequency: np.ndarray, x_load: np.ndarray, offsets: np.ndarray
+    ) -> np.ndarray:
+        """Rail receptances from each load at ``x_load`` (nload,) [m] to ``x_load + offsets``.
+
+        ``offsets`` (noff,) [m], the same for every load. Returns [m/N], (nf, nload, noff):
+        entry ``[f, l, j]`` is :meth:`transfer_receptance` ``(frequency, x_load[l],
+        x_load[l] + offsets)[f, j]``, ``1/k_RP + G_s`` as in :meth:`receptance_matrix`,
+        with the work shared by the loads: the rail's line loads of all of them coupled to
+        the slab in one solve (several right-hand sides), one product with ``H`` and one
+        frequency interpolation of ``G_s`` for all (its columns are independent); equal to
+        the loads one by one to round-off (``H b`` of several loads is one matrix product,
+        not a matrix-vector product per load: ~2e-16 relative on the tram slabs). Cost:
+        O(nf_int nx nload (nx + noff) + nf nload noff) after the internal grid exists.
+        """
+        frequency = np.atleast_1d(np.asarray(frequency, dtype=float))
+        xl = np.atleast_1d(np.asarray(x_load, dtype=float))
+        d = np.atleast_1d(np.asarray(offsets, dtype=float))
+        x_resp = xl[:, None] + d[None, :]  # (nload, noff), as the callers' x_load + offsets
+        f_int = self._internal_frequency
+        h = self._internal_line()
+        hb = h @ self._couple(f_int, self._spread(f_int, xl), h)  # (nf_int, nx, nload)
+        resp = self._spread(f_int, x_resp.ravel()).reshape(f_int.size, -1, xl.size, d.size)
+        values = np.empty((f_int.size, xl.size, d.size), dtype=complex)
+        for i in range(xl.size):  # each load against its own responses, as _seen_by
+            # its column contiguous, laid out as one load's H b
+            one = np.ascontiguousarray(hb[:, :, i : i + 1])
+            values[:, i] = _seen_through(one, resp[:, :, i])[:, 0]
+        out = _interpolate(f_int, values, frequency)
+        if self.rail is not None:
+            for i in range(xl.size):
+                out[:, i, :] += self.rail.receptance(frequency, x_resp[i] - xl[i])
+        return out
+
     # -- surface response --------------------------------------------------------------
 
     def surface_response(
@@ -419,7 +453,12 @@ def _seen_by(load: np.ndarray, h: np.ndarray, resp: np.ndarray) -> np.ndarray:
     load side first, ``(b^T H^T) c``: O(nf nx (nx nl + nl nr)) instead of O(nf nx^2 nr)
     for the many responses of a transfer receptance; the frequency-independent projections
     of a rail without viscous pad damping (a broadcast ``resp``) enter as one product."""
-    bh = np.swapaxes(h @ load, 1, 2)  # (nf, nl, nx)
+    return _seen_through(h @ load, resp)
+
+
+def _seen_through(hb: np.ndarray, resp: np.ndarray) -> np.ndarray:
+    """:func:`_seen_by` from its ``H b`` (nf, nx, nl): ``(H b)^T c`` [m/N], (nf, nl, nr)."""
+    bh = np.swapaxes(hb, 1, 2)  # (nf, nl, nx)
     if resp.ndim == 3 and resp.strides[0] == 0:  # the same projections at every frequency
         return bh @ resp[0]
     return bh @ resp
