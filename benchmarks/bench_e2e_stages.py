@@ -46,6 +46,7 @@ PARTS = [
     ("moving kernels", "solver.time_domain.simulate", "fitted_kernel_family", 2),
     ("track receptances", "solver.time_domain.moving", "receptances", 3),
     ("residues (fit_discrete)", "solver.time_domain.moving", "fit_discrete", 3),
+    ("residues (one basis)", "solver.time_domain.moving", "_FixedConstantFit.residues", 3),
     ("static state", "solver.time_domain.simulate", "_static_state", 2),
     ("loop (run_fast)", "solver.time_domain.simulate", "run_fast", 1),
     ("force spectrum", "solver.time_domain.simulate", "dynamic_force_bands", 1),
@@ -91,7 +92,9 @@ def child(tree: str, scenario: str) -> None:
         owner = importlib.import_module(module)
         *path, attr = name.split(".")  # "Class.method" wraps the method on the class
         for part in path:
-            owner = getattr(owner, part)
+            owner = getattr(owner, part, None)
+        if not hasattr(owner, attr):
+            continue  # a part this tree does not have (an older or newer tree): 0
         setattr(owner, attr, timed(label, getattr(owner, attr)))
     spent["imports (before the run)"] = time.process_time() - t_start
     out = Path(tempfile.mkdtemp()) / "result.json"
