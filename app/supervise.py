@@ -27,6 +27,7 @@ from sqlalchemy import update
 from app.blas_threads import ONE_BLAS_THREAD
 from app.config import Settings
 from app.db import Job, session_scope, utcnow
+from app.proc_tree import children_files
 from app.queue import load_queue
 
 log = logging.getLogger(__name__)
@@ -41,7 +42,7 @@ def processes(
     With ``parent`` the candidates are its threads' ``/proc/PID/task/TID/children``
     (Linux 3.5+), else every process of the host: ~0.1 ms instead of ~10-33 ms for a
     host's ~130 processes at load ~9 (a stat read per process, once through pathlib)."""
-    candidates = _children_files(parent) if parent is not None else None
+    candidates = children_files(parent) if parent is not None else None
     if candidates is None:
         try:
             candidates = [int(n) for n in os.listdir("/proc") if n.isdigit()]
@@ -58,27 +59,6 @@ def processes(
             continue
         if (parent is None or int(ppid) == parent) and (group is None or int(pgid) == group):
             out.append(pid)
-    return out
-
-
-def _children_files(pid: int) -> list[int] | None:
-    """The children of ``pid`` listed by its threads' ``/proc/PID/task/TID/children``;
-    None where these files are missing (a kernel without CONFIG_PROC_CHILDREN, or a
-    process gone: :func:`processes` then reads every process)."""
-    try:
-        tasks = os.listdir(f"/proc/{pid}/task")
-    except OSError:
-        return None
-    out: list[int] = []
-    for task in tasks:
-        try:
-            with open(f"/proc/{pid}/task/{task}/children") as f:
-                out += map(int, f.read().split())
-        except FileNotFoundError:
-            if task == str(pid):
-                return None
-        except OSError:
-            pass  # a thread that ended meanwhile
     return out
 
 

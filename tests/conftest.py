@@ -28,6 +28,8 @@ from pathlib import Path
 
 import pytest
 
+from app.proc_tree import children_files
+
 # One BLAS thread per process, set before numpy is imported (xdist workers, the services
 # and the CLI runs of the tests inherit it): ``make test`` runs two test processes, each
 # with its service, on two cores, and OpenBLAS's own threads on the solver's small matrix
@@ -324,38 +326,17 @@ def _stat(pid: int) -> list[str] | None:
         return None
 
 
-def _children_of(pid: int) -> list[int] | None:
-    """The children of ``pid`` from its threads' ``/proc/PID/task/TID/children`` (Linux
-    3.5+, CONFIG_PROC_CHILDREN); [] for a process gone meanwhile; None where the kernel
-    has no such files."""
-    try:
-        tasks = os.listdir(f"/proc/{pid}/task")
-    except OSError:
-        return [] if os.path.isdir("/proc/self/task") else None
-    out: list[int] = []
-    for task in tasks:
-        try:
-            with open(f"/proc/{pid}/task/{task}/children") as f:
-                out += map(int, f.read().split())
-        except FileNotFoundError:
-            if task == str(pid):
-                return None  # no children files in this kernel
-        except OSError:
-            pass  # a thread that ended meanwhile
-    return out
-
-
 def _search_descendants() -> list[int]:
     """This process's descendants: the tree walked down from this process through the
     children files (a read per thread of this process and of its descendants: 1.2-1.4 ms
     with a session service's four processes, load ~10; the same pids), else through
     every process's stat in /proc (9.5-11.4 ms on that host, ~130 processes)."""
-    found, stack = [], _children_of(os.getpid())
+    found, stack = [], children_files(os.getpid())
     if stack is not None:
         while stack:
             pid = stack.pop()
             found.append(pid)
-            stack.extend(_children_of(pid) or ())
+            stack.extend(children_files(pid) or ())
         return found
     children: dict[int, list[int]] = {}
     try:
