@@ -80,51 +80,78 @@ def _cfft(re, im, plan, sign):
 @numba.njit(cache=True, nogil=True)
 def _cfft_permuted(re, im, plan, sign):
     """The butterflies of :func:`_cfft` on input already in bit-reversed order (the
-    callers write it there as they fill ``re``, ``im``: no permutation pass).
-
-    Radix 2 arithmetic, two stages to a pass over the data: the stages of half-length
-    ``h`` and ``2 h`` on the four points ``k, k + h, k + 2h, k + 3h`` of each group of
-    ``4 h`` (stage ``h`` pairs ``(k, k + h)`` and ``(k + 2h, k + 3h)`` with twiddle
-    ``tw[h + k]``, stage ``2 h`` pairs ``(k, k + 2h)`` with ``tw[2h + k]`` and
-    ``(k + h, k + 3h)`` with ``tw[3h + k]``), each value kept in registers between the
-    two: the very operations of one stage after the other (the same results to the
-    bit), in half the passes. The two first stages have the twiddles 1 and -i (i for
-    the inverse) and no products."""
-    tw_re = plan.tw_re
+    callers write it there as they fill ``re``, ``im``: no permutation pass):
+    :func:`_butterflies` on one transform."""
     tw_im = plan.tw_im_inv if sign < 0.0 else plan.tw_im
-    n = re.size
+    _butterflies(re, im, plan.tw_re, tw_im, sign, 1)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _butterflies(re, im, tw_re, tw_im, sign, lanes):  # pragma: no cover - compiled
+    """The radix 2 butterflies of ``lanes`` complex FFTs of length ``n`` at once, in place,
+    on input in bit-reversed order: ``re``, ``im`` (n lanes,) hold point ``k`` of
+    transform ``l`` at ``lanes k + l``; ``tw_re``, ``tw_im`` the stage twiddles
+    (:class:`FftPlan`'s, each repeated ``lanes`` times: :class:`LanesPlan`), the
+    conjugate ones for the inverse (``sign`` -1.0).
+
+    Two stages to a pass over the data (:func:`_later_stages`); the two first stages
+    have the twiddles 1 and -i (i for the inverse) and no products. Every transform
+    takes the same operations in the same order whatever ``lanes`` is (the same results
+    to the bit); with ``lanes`` > 1 a stage's butterflies of half-length ``h`` are
+    ``lanes h`` contiguous values, one loop the compiler vectorises also where ``h`` is
+    small. Inlined into each caller, so that ``lanes`` is a constant there."""
+    n = re.size // lanes
+    L = lanes
     if n == 2:
-        tr, ti = re[1], im[1]
-        re[1] = re[0] - tr
-        im[1] = im[0] - ti
-        re[0] += tr
-        im[0] += ti
+        for lane in range(L):
+            tr, ti = re[L + lane], im[L + lane]
+            re[L + lane] = re[lane] - tr
+            im[L + lane] = im[lane] - ti
+            re[lane] += tr
+            im[lane] += ti
         return
-    for a in range(0, n, 4):
-        r0, i0, r1, i1 = re[a], im[a], re[a + 1], im[a + 1]
-        r2, i2, r3, i3 = re[a + 2], im[a + 2], re[a + 3], im[a + 3]
-        s0r, s0i, s1r, s1i = r0 + r1, i0 + i1, r0 - r1, i0 - i1
-        s2r, s2i, s3r, s3i = r2 + r3, i2 + i3, r2 - r3, i2 - i3
-        re[a], im[a] = s0r + s2r, s0i + s2i
-        re[a + 2], im[a + 2] = s0r - s2r, s0i - s2i
-        # w = -i (forward): w (x + i y) = y - i x
-        tr, ti = sign * s3i, -sign * s3r
-        re[a + 1], im[a + 1] = s1r + tr, s1i + ti
-        re[a + 3], im[a + 3] = s1r - tr, s1i - ti
+    for a in range(0, n * L, 4 * L):
+        for lane in range(a, a + L):
+            r0, i0, r1, i1 = re[lane], im[lane], re[lane + L], im[lane + L]
+            r2, i2, r3, i3 = re[lane + 2 * L], im[lane + 2 * L], re[lane + 3 * L], im[lane + 3 * L]
+            s0r, s0i, s1r, s1i = r0 + r1, i0 + i1, r0 - r1, i0 - i1
+            s2r, s2i, s3r, s3i = r2 + r3, i2 + i3, r2 - r3, i2 - i3
+            re[lane], im[lane] = s0r + s2r, s0i + s2i
+            re[lane + 2 * L], im[lane + 2 * L] = s0r - s2r, s0i - s2i
+            # w = -i (forward): w (x + i y) = y - i x
+            tr, ti = sign * s3i, -sign * s3r
+            re[lane + L], im[lane + L] = s1r + tr, s1i + ti
+            re[lane + 3 * L], im[lane + 3 * L] = s1r - tr, s1i - ti
+    _later_stages(re, im, tw_re, tw_im, lanes)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _later_stages(re, im, tw_re, tw_im, lanes):  # pragma: no cover - compiled
+    """The stages of :func:`_butterflies` after the first two (half-lengths 4 and more,
+    for ``n >= 4``), two to a pass: the stages of half-length ``h`` and ``2 h`` on the
+    four points ``k, k + h, k + 2h, k + 3h`` of each group of ``4 h`` (stage ``h``
+    pairs ``(k, k + h)`` and ``(k + 2h, k + 3h)`` with twiddle ``tw[h + k]``, stage
+    ``2 h`` pairs ``(k, k + 2h)`` with ``tw[2h + k]`` and ``(k + h, k + 3h)`` with
+    ``tw[3h + k]``), each value kept in registers between the two: the very operations
+    of one stage after the other (the same results to the bit), in half the passes; a
+    last odd stage alone (:func:`_stage`)."""
+    L = lanes
+    n = re.size // L
     h = 4
     while h < n:
+        hl = h * L
         if 2 * h == n:
-            _stage(re, im, tw_re[h : 2 * h], tw_im[h : 2 * h], h)
+            _stage(re, im, tw_re[hl : 2 * hl], tw_im[hl : 2 * hl], hl)
             break
-        w1r, w1i = tw_re[h : 2 * h], tw_im[h : 2 * h]
-        w2r, w2i = tw_re[2 * h : 3 * h], tw_im[2 * h : 3 * h]
-        w3r, w3i = tw_re[3 * h : 4 * h], tw_im[3 * h : 4 * h]
-        for start in range(0, n, 4 * h):
-            r0, i0 = re[start : start + h], im[start : start + h]
-            r1, i1 = re[start + h : start + 2 * h], im[start + h : start + 2 * h]
-            r2, i2 = re[start + 2 * h : start + 3 * h], im[start + 2 * h : start + 3 * h]
-            r3, i3 = re[start + 3 * h : start + 4 * h], im[start + 3 * h : start + 4 * h]
-            for k in range(h):
+        w1r, w1i = tw_re[hl : 2 * hl], tw_im[hl : 2 * hl]
+        w2r, w2i = tw_re[2 * hl : 3 * hl], tw_im[2 * hl : 3 * hl]
+        w3r, w3i = tw_re[3 * hl : 4 * hl], tw_im[3 * hl : 4 * hl]
+        for start in range(0, n * L, 4 * hl):
+            r0, i0 = re[start : start + hl], im[start : start + hl]
+            r1, i1 = re[start + hl : start + 2 * hl], im[start + hl : start + 2 * hl]
+            r2, i2 = re[start + 2 * hl : start + 3 * hl], im[start + 2 * hl : start + 3 * hl]
+            r3, i3 = re[start + 3 * hl : start + 4 * hl], im[start + 3 * hl : start + 4 * hl]
+            for k in range(hl):
                 a_r, a_i, b_r, b_i = r0[k], i0[k], r1[k], i1[k]
                 c_r, c_i, d_r, d_i = r2[k], i2[k], r3[k], i3[k]
                 tr = w1r[k] * b_r - w1i[k] * b_i
@@ -246,74 +273,20 @@ def lanes_plan(plan: FftPlan) -> LanesPlan:
 
 @numba.njit(cache=True, nogil=True)
 def _cfft_permuted_lanes(re, im, lanes, sign):  # pragma: no cover - compiled
-    """:func:`_cfft_permuted` on :data:`LANES` transforms at once, in place: ``re``,
+    """:func:`_cfft_permuted` on :data:`LANES` transforms at once, in place (``re``,
     ``im`` (n LANES,) hold point ``k`` (bit-reversed order) of transform ``l`` at
-    ``LANES k + l``; ``lanes`` the :class:`LanesPlan`. Every transform takes the very
-    operations of :func:`_cfft_permuted` in the same order (the same results to the
-    bit); a stage's butterflies of half-length ``h`` are then ``LANES h`` contiguous
-    values, one loop the compiler vectorises also where ``h`` is small."""
-    n = re.size // LANES
-    L = LANES
-    if n == 2:
-        for lane in range(L):
-            tr, ti = re[L + lane], im[L + lane]
-            re[L + lane] = re[lane] - tr
-            im[L + lane] = im[lane] - ti
-            re[lane] += tr
-            im[lane] += ti
-        return
-    for a in range(0, n * L, 4 * L):
-        for lane in range(a, a + L):
-            r0, i0, r1, i1 = re[lane], im[lane], re[lane + L], im[lane + L]
-            r2, i2, r3, i3 = re[lane + 2 * L], im[lane + 2 * L], re[lane + 3 * L], im[lane + 3 * L]
-            s0r, s0i, s1r, s1i = r0 + r1, i0 + i1, r0 - r1, i0 - i1
-            s2r, s2i, s3r, s3i = r2 + r3, i2 + i3, r2 - r3, i2 - i3
-            re[lane], im[lane] = s0r + s2r, s0i + s2i
-            re[lane + 2 * L], im[lane + 2 * L] = s0r - s2r, s0i - s2i
-            tr, ti = sign * s3i, -sign * s3r
-            re[lane + L], im[lane + L] = s1r + tr, s1i + ti
-            re[lane + 3 * L], im[lane + 3 * L] = s1r - tr, s1i - ti
-    _stages_lanes(re, im, lanes, sign)
+    ``LANES k + l``; ``lanes`` the :class:`LanesPlan`): :func:`_butterflies`, the very
+    operations of :func:`_cfft_permuted` on each transform (the same results to the bit)."""
+    tw_im = lanes.tw_im_inv if sign < 0.0 else lanes.tw_im
+    _butterflies(re, im, lanes.tw_re, tw_im, sign, LANES)
 
 
 @numba.njit(cache=True, nogil=True)
 def _stages_lanes(re, im, lanes, sign):  # pragma: no cover - compiled
     """The stages of :func:`_cfft_permuted_lanes` after the first two (half-lengths 4
     and more), for ``n >= 4``."""
-    tw_re = lanes.tw_re
     tw_im = lanes.tw_im_inv if sign < 0.0 else lanes.tw_im
-    L = LANES
-    n = re.size // L
-    h = 4
-    while h < n:
-        hl = h * L
-        if 2 * h == n:
-            _stage(re, im, tw_re[hl : 2 * hl], tw_im[hl : 2 * hl], hl)
-            break
-        w1r, w1i = tw_re[hl : 2 * hl], tw_im[hl : 2 * hl]
-        w2r, w2i = tw_re[2 * hl : 3 * hl], tw_im[2 * hl : 3 * hl]
-        w3r, w3i = tw_re[3 * hl : 4 * hl], tw_im[3 * hl : 4 * hl]
-        for start in range(0, n * L, 4 * hl):
-            r0, i0 = re[start : start + hl], im[start : start + hl]
-            r1, i1 = re[start + hl : start + 2 * hl], im[start + hl : start + 2 * hl]
-            r2, i2 = re[start + 2 * hl : start + 3 * hl], im[start + 2 * hl : start + 3 * hl]
-            r3, i3 = re[start + 3 * hl : start + 4 * hl], im[start + 3 * hl : start + 4 * hl]
-            for k in range(hl):
-                a_r, a_i, b_r, b_i = r0[k], i0[k], r1[k], i1[k]
-                c_r, c_i, d_r, d_i = r2[k], i2[k], r3[k], i3[k]
-                tr = w1r[k] * b_r - w1i[k] * b_i
-                ti = w1r[k] * b_i + w1i[k] * b_r
-                b_r, b_i, a_r, a_i = a_r - tr, a_i - ti, a_r + tr, a_i + ti
-                tr = w1r[k] * d_r - w1i[k] * d_i
-                ti = w1r[k] * d_i + w1i[k] * d_r
-                d_r, d_i, c_r, c_i = c_r - tr, c_i - ti, c_r + tr, c_i + ti
-                tr = w2r[k] * c_r - w2i[k] * c_i
-                ti = w2r[k] * c_i + w2i[k] * c_r
-                r2[k], i2[k], r0[k], i0[k] = a_r - tr, a_i - ti, a_r + tr, a_i + ti
-                tr = w3r[k] * d_r - w3i[k] * d_i
-                ti = w3r[k] * d_i + w3i[k] * d_r
-                r3[k], i3[k], r1[k], i1[k] = b_r - tr, b_i - ti, b_r + tr, b_i + ti
-        h *= 4
+    _later_stages(re, im, lanes.tw_re, tw_im, LANES)
 
 
 @compile_lock.locked
