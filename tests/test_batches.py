@@ -15,7 +15,6 @@ import math
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-from scipy import stats
 
 from app.api import create_app
 from app.config import Settings, get_settings
@@ -94,19 +93,26 @@ def test_product_and_zip_expansion_order_and_values():
         expand_sweep(base, {"speed": [1, 2], "track.pad.stiffness": [5]}, "zip")
 
 
+# each distribution as (scipy.stats name, its positional and keyword arguments), made in
+# the test: scipy.stats (~0.5 s of CPU to import, with scipy.signal) is imported only by
+# the process that runs these tests, not by every one that collects this module
 @pytest.mark.parametrize(
     "spec, dist",
     [
         ({"distribution": "normal", "mean": "160 m/s", "std": "0.024 km/s"},
-         stats.norm(160.0, 24.0)),
+         ("norm", (160.0, 24.0), {})),
         ({"distribution": "lognormal", "median": "102 MN/m^2", "sigma": 0.2},
-         stats.lognorm(0.2, scale=102.0)),
-        ({"distribution": "uniform", "low": 10, "high": 20}, stats.uniform(10.0, 10.0)),
+         ("lognorm", (0.2,), {"scale": 102.0})),
+        ({"distribution": "uniform", "low": 10, "high": 20}, ("uniform", (10.0, 10.0), {})),
     ],
 )  # fmt: skip
 def test_samples_follow_their_distribution(spec, dist):
     """5/50/95 % of 20000 draws against the distribution's own quantiles (scipy.stats).
     Tolerance: 4 standard errors of a sample quantile, sqrt(p(1-p)/N) / f(x_p)."""
+    from scipy import stats
+
+    name, args, kwargs = dist
+    dist = getattr(stats, name)(*args, **kwargs)
     n = 20000
     rows = sample_values({"x": spec}, n, seed=7)
     unit = spec.get("mean", spec.get("median", spec.get("low")))

@@ -24,10 +24,10 @@ import json
 import threading
 import time
 from collections import Counter
+from typing import TYPE_CHECKING
 
 import httpx
 import pytest
-import redis
 
 from app.api import create_app
 from app.config import Settings, TenantLimits
@@ -36,6 +36,9 @@ from app.publisher import Publisher
 from tests.conftest import load_raw
 from tests.faults import FreezableProxy, MemoryQueue
 from tests.service import free_port
+
+if TYPE_CHECKING:  # imported by the one test that reads the queue (the xdist group redis)
+    import redis
 
 CLIENTS, THREADS, CONNECTIONS = 16, 8, 4
 #: the load before the freeze and after the thaw, and the freeze [s]. A publish in the
@@ -121,6 +124,8 @@ def test_a_frozen_broker_fails_no_request_and_every_job_is_queued(postgres_url, 
         sweep_interval_s=0.5,
         limits=TenantLimits(rate_per_s=10_000, rate_burst=10_000),
     )
+    import redis
+
     migrate(postgres_url)
     consumer = redis.Redis.from_url(redis_url)
     statuses: Counter[str] = Counter()

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import signal
 
 from solver.interaction import frequency_domain
 from solver.roughness import profile
@@ -44,6 +43,8 @@ def test_force_variance_of_a_realisation_matches_the_force_psd_integral():
     interpolation error at the 20 kHz rate (< 0.3 % at the top of the roughness band)
     and the PSD quadrature.
     """
+    from scipy import signal  # here: ~0.5 s of CPU (with scipy.stats) to import
+
     k_h = 1.5 * C_H ** (2 / 3) * P0 ** (1 / 3)
     a = np.array(
         [

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import signal
 
 from solver import bands
 from solver.metrics import filterbank
@@ -195,6 +194,8 @@ def test_band_filters_meet_iec_61260_class_1_mask(fs):
     run at, lies inside the mask (the limits themselves are the tolerance). Points above
     that rate's Nyquist frequency are removed by the decimation filter (>= 70 dB, checked
     below)."""
+    from scipy import signal  # here: ~0.5 s of CPU (with scipy.stats) to import
+
     mask = json.loads((TESTS_DATA_DIR / "iec_61260_class1_mask.json").read_text())["rows"]
     index = bands.bands_covering(1.0, fs)
     lo, hi = bands.band_edges(bands.exact_centre(index))

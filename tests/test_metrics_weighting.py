@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import signal
 
 from solver import bands
 from solver.metrics import levels, weighting
@@ -80,6 +79,8 @@ def test_digital_response_matches_at_corners():
     agrees with the analogue one to 2e-3 relative (0.02 dB, 0.1 degree); what is left is
     the other sections' warping at 12.5 Hz, O((f/fs)^2) = 4e-5 times their phase slope
     (measured 1.4e-3)."""
+    from scipy import signal  # here: ~0.5 s of CPU (with scipy.stats) to import
+
     fs = 2000.0
     _, h = signal.sosfreqz(weighting.sos("Wk", fs), worN=[12.5], fs=fs)
     np.testing.assert_allclose(h, weighting.response("Wk", 12.5), rtol=2e-3)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import scipy.signal
 
 from solver.time_domain import passivity as pv
 from solver.time_domain.rational import fit_discrete
@@ -67,6 +66,8 @@ def _direct_transform(taps, frequency):
 def _free_decay_work(taps, signs, n_extra=3000):
     """Cumulative trapezoidal work [J] of force pulses (20 kN half sines, 40 steps, the
     given signs) on the kernels (nw, nw, L) and what follows them."""
+    import scipy.signal  # here: ~0.5 s of CPU (with scipy.stats) to import
+
     nw, _, n_taps = taps.shape
     n = n_taps + n_extra
     force = np.zeros((nw, n))

@@ -39,10 +39,17 @@ RECEPTANCES = ("wheel.receptance", "track.receptance", "slab.receptance")
 OPEN = ("queued", "running")
 
 # the browser first: without it the module is skipped before Playwright is imported
-# (~0.4 s of CPU in every pytest process that collects it)
+# (~0.4 s of CPU in every pytest process that collects it); Playwright itself by the
+# fixture below, when the module first runs (in the one xdist worker that runs it)
 if not Path(CHROMIUM).is_file() and shutil.which("chromium") is None:
     pytest.skip(f"no browser: {CHROMIUM} is not installed", allow_module_level=True)
-sync_api = pytest.importorskip("playwright.sync_api", reason="Playwright is not installed")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def sync_api():
+    """Playwright, imported when the module's first test runs (autouse: before the
+    service starts, so that without Playwright every test is skipped at once)."""
+    return pytest.importorskip("playwright.sync_api", reason="Playwright is not installed")
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +60,7 @@ def service(embedded_service):
 
 
 @pytest.fixture(scope="module")
-def page(service):
+def page(sync_api, service):
     with sync_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         context = browser.new_context(
