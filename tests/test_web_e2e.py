@@ -45,10 +45,11 @@ if not Path(CHROMIUM).is_file() and shutil.which("chromium") is None:
     pytest.skip(f"no browser: {CHROMIUM} is not installed", allow_module_level=True)
 
 
-@pytest.fixture(scope="module", autouse=True)
+@pytest.fixture(scope="session", autouse=True)
 def sync_api():
-    """Playwright, imported when the module's first test runs (autouse: before the
-    service starts, so that without Playwright every test is skipped at once)."""
+    """Playwright, imported when the module's first test runs (autouse, and of the
+    session's scope as the service is: set up before it, so that without Playwright
+    every test is skipped at once)."""
     return pytest.importorskip("playwright.sync_api", reason="Playwright is not installed")
 
 
