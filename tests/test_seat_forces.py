@@ -332,6 +332,51 @@ def test_phase_spectra_in_one_reused_buffer_are_the_fresh_ones():
         assert not np.any(work)
 
 
+def test_direct_phase_spectra_are_the_ffts():
+    """_direct_spectra (each phase's share summed over its window of the block, the
+    windows' shifts after: one product for all the phases) gives _phase_spectra's FFTs
+    to 1e-13 of each bay's largest, for every bay of a 300 km/h wheel at 50 kHz over
+    five bays that starts and stops mid-bay (the first bay's windows moved), and with a
+    phase's window put 7 samples off (that phase on a window of its own in every bay);
+    a 2 m/s wheel's bursts (469 samples a phase) are left to the FFTs."""
+    from solver.track.seat_forces import (
+        _bursts,
+        _direct_plan,
+        _direct_spectra,
+        _grid_shares,
+        _phase_spectra,
+        _roots_of_unity,
+    )
+
+    rng = np.random.default_rng(7)
+    n, m_fft, per_bay, pre = 1800, 4096, 32, 100
+    idx = np.arange(n)
+
+    def bays(speed):
+        u = (13.3 + (speed * 2e-5) * np.arange(n)) / (L / per_bay)  # grid steps from 0
+        force = 1e5 + 1e4 * rng.standard_normal(n)
+        lo = int(np.floor(u.min()))
+        parts = _grid_shares(u - lo, force, lo, int(np.ceil(u.max())), per_bay)
+        return parts, *_bursts(parts, idx, n)
+
+    parts, b_lo, first, last = bays(83.3)
+    plan = _direct_plan(parts, idx, b_lo, first - pre, m_fft, per_bay, None)
+    assert plan is not None and plan.width <= 30
+    start = plan.start.copy()
+    start[5] += 7
+    off = plan._replace(start=start, twiddle=_roots_of_unity(m_fft, start, plan.roots))
+    out = np.empty((per_bay, m_fft // 2 + 1), complex)
+    assert np.flatnonzero(last >= 0).size == 6
+    for b in np.flatnonzero(last >= 0):
+        sample = idx - (int(first[b]) - pre)
+        want = _phase_spectra(parts, int(b + b_lo), sample, m_fft, per_bay)
+        for p in (plan, off):
+            got = _direct_spectra(parts, int(b + b_lo), sample, p, out)
+            assert np.max(np.abs(got - want)) < 1e-13 * np.max(np.abs(want))
+    parts, b_lo, first, last = bays(2.0)
+    assert _direct_plan(parts, idx, b_lo, first - pre, 2**16, per_bay, None) is None
+
+
 def _plain_blocks(track, force, dt, speed, x_start, seat):
     """seat_force_blocks' overlap-add by bays written plainly: the same bays, blocks and
     load grid, each bay's phase spectra in a fresh array, and its pad and sleeper forces

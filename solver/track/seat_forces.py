@@ -26,7 +26,12 @@ back into its place in the histories. The block is set by the longest burst, not
 the run, so the lattice is solved on a frequency grid that many times coarser and the
 transforms are that many times shorter than one circular window over the whole run
 (:func:`seat_force_spectra`, the plain reference; both are circular convolutions that
-agree while the responses decay within their windows).
+agree while the responses decay within their windows). A phase's share is only the
+samples of the wheel's two grid steps round it (~23 at 300 km/h and 50 kHz, in a block
+of 2^15): its spectrum on the block's grid is summed directly over that window
+(:func:`_direct_spectra`, one matrix product for all phases, to round-off the FFT's),
+not by an FFT of the whole block; on local supports every bay's sums over its phases
+are done together, a chunk of bins at a time (:func:`_local_pad_spectra`).
 
 The track is the scenario's own (:func:`solver.track.build_track` of ``scenario.track``,
 its loss factors under ``analysis.damping``, hysteretic or causal), the model of the
@@ -63,6 +68,8 @@ Units SI: forces [N], positions [m], times [s].
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -376,26 +383,57 @@ def seat_force_blocks(
     # and the products of the sum over the phases (no new 8 MB of spectra per bay)
     work = np.zeros(grid_per_bay * m_fft)
     spec = np.empty((grid_per_bay, freq.size), complex)
+    # the phases' spectra by direct sums over their windows (short bursts) or by FFT
+    direct = _direct_plan(parts, idx, b_lo, first - pre, m_fft, grid_per_bay, transfers)
+    # on local supports with direct sums, every bay's pad force at once, a chunk of bins
+    # at a time (_local_pad_spectra): the phases' window shifts e^(-2 pi i k s_q / m)
+    # go into their amplitudes once (kept with the block grid's terms for the other
+    # wheels); else bay by bay (the slab's rail sums take each bay's spectra)
+    batched = direct is not None and local
+    if direct is not None and batched:
+        s_key = ("shifted", key, tuple(direct.start))
+        if transfers is not None and s_key in transfers:
+            s_coefs = transfers[s_key]
+        else:
+            s_coefs = [_chunked_parts(c * direct.twiddle[:, None, 1:]) for c in coefs]
+            if transfers is not None:
+                transfers[s_key] = s_coefs
     waves, term = np.empty_like(lam), np.empty_like(lam)
     n_reach = int(round(reach / spacing))
     edges = {seat - n_reach: None, seat + n_reach - 1: None}  # the outermost whole bays
     edge_spec: dict[int, list[np.ndarray]] = {}
-    for b in np.flatnonzero(last >= 0):
+    loaded = np.flatnonzero(last >= 0)
+    if direct is not None and batched:
+        bay_ms = seat - (loaded + b_lo)
+        windows = [_bay_windows(parts, int(b + b_lo), idx - (int(first[b]) - pre), direct)
+                   for b in loaded]  # fmt: skip
+        bay_pads, bay_dc = _local_pad_spectra(
+            windows, np.where(bay_ms >= 1, bay_ms - 1, -bay_ms), bay_ms >= 1, direct,
+            s_coefs, lam,
+        )  # fmt: skip
+    for i, b in enumerate(loaded):
         bay = int(b + b_lo)
         w0 = int(first[b]) - pre  # the block's first sample
-        _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay, work, spec)  # (phases, nf)
         m = seat - bay
-        coef = coefs[0] if m >= 1 else coefs[1]
-        e = m - 1 if m >= 1 else -m  # lambda^(m-1) or lambda^-m, (J, nfd)
-        while len(powers) <= e:
-            powers.append(powers[-1] * lam)
-        power = powers[e]
-        pad_w = np.empty(freq.size, complex)
-        np.multiply(coef[0], spec[0, dyn], out=waves)  # sum_q r_jq U_q (not einsum's loop)
-        for q in range(1, spec.shape[0]):
-            waves += np.multiply(coef[q], spec[q, dyn], out=term)
-        pad_w[dyn] = np.einsum("jf,jf->f", power, waves)
-        pad_w[zero] = _static_share(static, spec[:, zero], bay * grid_per_bay - lo)
+        if batched:
+            pad_w = bay_pads[i]
+            pad_w[zero] = _static_share(static, bay_dc[i][:, None], bay * grid_per_bay - lo)
+        else:
+            if direct is None:  # (phases, nf)
+                _phase_spectra(parts, bay, idx - w0, m_fft, grid_per_bay, work, spec)
+            else:
+                _direct_spectra(parts, bay, idx - w0, direct, spec)
+            coef = coefs[0] if m >= 1 else coefs[1]
+            e = m - 1 if m >= 1 else -m  # lambda^(m-1) or lambda^-m, (J, nfd)
+            while len(powers) <= e:
+                powers.append(powers[-1] * lam)
+            power = powers[e]
+            pad_w = np.empty(freq.size, complex)
+            np.multiply(coef[0], spec[0, dyn], out=waves)  # sum_q r_jq U_q (not einsum's)
+            for q in range(1, spec.shape[0]):
+                waves += np.multiply(coef[q], spec[q, dyn], out=term)
+            pad_w[dyn] = np.einsum("jf,jf->f", power, waves)
+            pad_w[zero] = _static_share(static, spec[:, zero], bay * grid_per_bay - lo)
         if local:
             sleeper_w = pad_w * ratio
         else:  # F_s = (1 - m_s w^2 / k_p) R + m_s w^2 w_rail(x_n)
@@ -421,7 +459,10 @@ def seat_force_blocks(
         if bay not in edge_spec:
             continue
         w0 = int(first[bay - b_lo]) - pre
-        u_st = _phase_spectra(steady, bay, idx - w0, m_fft, grid_per_bay)[:, dyn]
+        if direct is None:
+            u_st = _phase_spectra(steady, bay, idx - w0, m_fft, grid_per_bay)[:, dyn]
+        else:
+            u_st = _direct_spectra(steady, bay, idx - w0, direct, spec)[:, dyn]
         m = seat - bay
         coef = coefs[0] if m >= 1 else coefs[1]
         power = lam ** (m - 1 if m >= 1 else -m)
@@ -602,6 +643,204 @@ def _phase_spectra(parts, bay: int, sample: np.ndarray, m_fft: int, grid_per_bay
     spec = np.fft.rfft(work.reshape(grid_per_bay, m_fft), axis=1, out=out)
     work[flat] = 0.0
     return spec
+
+
+#: the widest window [samples] of one phase's share of a bay's burst whose spectrum is
+#: summed directly (_direct_spectra); wider ones are transformed by FFT (_phase_spectra).
+#: At 2^15-sample blocks a (32 x 24) by (24 x 2^15) product takes ~1.3 ms, the 32 FFTs
+#: ~4.8 ms: the product's cost grows with the window, the FFTs' does not
+DIRECT_MAX_WIDTH = 48
+
+
+class _Direct(NamedTuple):
+    """The direct transforms of a call's bays (:func:`_direct_plan`): phase ``q``'s
+    window of ``width`` samples starts at ``start[q]`` of its bay's block; ``table``
+    (width, 2 (m/2 + 1)) the real view of ``exp(-2 pi i k tau / m)``, ``twiddle``
+    (phases, m/2 + 1) ``exp(-2 pi i k start_q / m)``, ``roots`` (m,) ``exp(-2 pi i j / m)``."""
+
+    start: np.ndarray
+    width: int
+    table: np.ndarray
+    twiddle: np.ndarray
+    roots: np.ndarray
+    table_r: np.ndarray  # the table's real and imaginary parts, (width, m/2 + 1) each
+    table_i: np.ndarray
+
+
+def _roots_of_unity(m_fft: int, exponents: np.ndarray, roots: np.ndarray) -> np.ndarray:
+    """``exp(-2 pi i k e / m)`` for the bins ``k = 0 .. m/2`` (last axis) and each
+    exponent ``e`` (leading axes): ``roots[(k e) mod m]``, exact integer reduction."""
+    k = np.arange(m_fft // 2 + 1)
+    return roots[(np.asarray(exponents)[..., None] * k) % m_fft]
+
+
+def _direct_plan(parts, idx: np.ndarray, b_lo: int, w0: np.ndarray, m_fft: int,
+                 grid_per_bay: int, cache: dict | None) -> _Direct | None:  # fmt: skip
+    """The windows of :func:`_direct_spectra` for a call's bays, or ``None`` when a
+    phase's share spans more than :data:`DIRECT_MAX_WIDTH` samples (slow wheels: FFT).
+
+    ``w0`` each bay's block start (from ``b_lo``). A phase's share is a burst of about
+    ``2 L / (grid_per_bay v dt)`` samples at nearly the same place of every bay's block
+    (the burst's own start, ``PRE_SHARE TAIL`` in): its window starts a sample before
+    the bays' median start and is two samples longer than the longest burst; a phase
+    of a bay whose burst is elsewhere (a bay cut by the run's or the reach's ends) gets
+    its own window (:func:`_direct_spectra`). ``cache``: the caller's ``transfers``
+    dict, where the tables of one block length and width are kept over calls."""
+    n_bays = w0.size
+    first = np.full(n_bays * grid_per_bay, np.iinfo(np.int64).max)
+    last = np.full(n_bays * grid_per_bay, -1)
+    for bays, phase, _ in parts:
+        cell = (bays - b_lo) * grid_per_bay + phase
+        rel = idx - w0[bays - b_lo]
+        np.minimum.at(first, cell, rel)
+        np.maximum.at(last, cell, rel)
+    used = last >= 0
+    width = int(np.max(last[used] - first[used])) + 3
+    if width > DIRECT_MAX_WIDTH:
+        return None
+    first_q = first.reshape(n_bays, grid_per_bay)
+    used_q = used.reshape(n_bays, grid_per_bay)
+    start = np.array([int(np.median(first_q[used_q[:, q], q])) - 1 if used_q[:, q].any()
+                      else 0 for q in range(grid_per_bay)])  # fmt: skip
+    key = ("direct", m_fft, width)
+    if cache is not None and key in cache:
+        roots, table, table_r, table_i = cache[key]
+    else:
+        roots = np.exp(-2j * np.pi * np.arange(m_fft) / m_fft)
+        table = _roots_of_unity(m_fft, np.arange(width), roots)
+        table_r, table_i = np.ascontiguousarray(table.real), np.ascontiguousarray(table.imag)
+        if cache is not None:
+            cache[key] = (roots, table, table_r, table_i)
+    return _Direct(start, width, table.view(np.float64), _roots_of_unity(m_fft, start, roots),
+                   roots, table_r, table_i)  # fmt: skip
+
+
+def _bay_windows(parts, bay: int, sample: np.ndarray, plan: _Direct):
+    """``bay``'s phase shares in their windows (:class:`_Direct`): ``(shares (phases,
+    width), moves (phases,))``, phase ``q``'s share at samples ``s_q + d_q + tau`` of the
+    block, ``d_q = moves[q]`` (0 but in a bay cut by the run's or the reach's ends:
+    there all windows move alike, and a phase still out of its moved window gets its
+    own)."""
+    rows, cols, vals = [], [], []
+    for bays, phase, share in parts:
+        sel = bays == bay
+        rows.append(phase[sel])
+        cols.append(sample[sel])
+        vals.append(share[sel])
+    q, t, u = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+    n_phases = plan.start.size
+    moves = np.zeros(n_phases, dtype=np.int64)
+    tau = t - plan.start[q]
+    fits = (tau >= 0) & (tau < plan.width)
+    if not fits.all():
+        firsts = np.full(n_phases, np.iinfo(np.int64).max)
+        np.minimum.at(firsts, q, tau)
+        moved = int(np.median(firsts[np.unique(q)])) - 1
+        if np.count_nonzero((tau >= moved) & (tau < moved + plan.width)) > np.count_nonzero(fits):
+            moves[:] = moved
+        for p in np.unique(q[(tau < moves[q]) | (tau >= moves[q] + plan.width)]):
+            moves[p] = int(t[q == p].min()) - plan.start[p]  # its own window
+        tau = tau - moves[q]
+    shares = np.zeros((n_phases, plan.width))
+    np.add.at(shares, (q, tau), u)
+    return shares, moves
+
+
+def _direct_spectra(parts, bay: int, sample: np.ndarray, plan: _Direct,
+                    out: np.ndarray) -> np.ndarray:  # fmt: skip
+    """:func:`_phase_spectra` of ``bay`` by direct sums over each phase's window
+    (:class:`_Direct`, :func:`_bay_windows`): ``U_q(k) = e^(-2 pi i k s_q / m) sum_tau
+    u_q(s_q + tau) e^(-2 pi i k tau / m)``, the sums for all phases as one product of
+    the (phases, width) shares with the table, then the windows' shifts. The same sums
+    as the FFT's to round-off (the FFT's is ~log2 m ulps, the direct sums' ~width ulps
+    of the largest term). ``out`` complex (phases, m/2 + 1), written and returned."""
+    shares, moves = _bay_windows(parts, bay, sample, plan)
+    np.matmul(shares, plan.table, out=out.view(np.float64))
+    moved = np.flatnonzero(moves)
+    if moved.size:
+        out[moved] *= _roots_of_unity(plan.roots.size, moves[moved], plan.roots)
+    out *= plan.twiddle
+    return out
+
+
+#: frequency bins per pass of :func:`_local_pad_spectra` (every bay's sums over the
+#: phases of a few hundred bins at a time, the amplitudes' and spectra's bins in cache)
+CHUNK_BINS = 256
+
+
+def _chunked_parts(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Amplitudes (phases, J, nf) as the real and imaginary parts of chunks of
+    :data:`CHUNK_BINS` bins, (chunks, phases, J, CHUNK_BINS) each (zero past ``nf``),
+    each chunk contiguous for :func:`solver.track.seat_sums.pad_sums`."""
+    n_phases, n_waves, nf = c.shape
+    n_chunks = -(-nf // CHUNK_BINS)
+    out = []
+    for part in (c.real, c.imag):
+        chunks = np.zeros((n_phases, n_waves, n_chunks * CHUNK_BINS))
+        chunks[:, :, :nf] = part
+        out.append(
+            np.ascontiguousarray(
+                chunks.reshape(n_phases, n_waves, n_chunks, CHUNK_BINS).transpose(2, 0, 1, 3)
+            )
+        )
+    return out[0], out[1]
+
+
+def _local_pad_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _Direct,
+                       s_coefs, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Every loaded bay's pad force spectrum [N s] at the seat on local supports, and
+    its phases' 0 Hz spectra: ``((bays, m/2 + 1), (bays, phases))``, the first's 0 Hz
+    bin left 0 (the static share's, the caller's).
+
+    ``windows`` each bay's :func:`_bay_windows`; ``exponents`` its multipliers' power
+    ``e`` and ``right`` whether it is right of the seat (amplitudes ``s_coefs[0]``,
+    else ``[1]``: :func:`seat_force_blocks`' amplitudes with the windows' shifts in
+    them). Bin by bin the sums of :func:`seat_force_blocks`' bay loop, ``sum_j
+    lambda_j^e sum_q r'_qj V_q`` (``V_q`` the window sums of :func:`_direct_spectra`),
+    for all bays a chunk of :data:`CHUNK_BINS` bins at a time: the window sums of every
+    bay as one product with the table's chunk, each phase's amplitudes read once for all
+    the bays of its side (not an 8 MB spectrum and a 16 MB amplitude set streamed per
+    bay)."""
+    from solver.track.seat_sums import pad_sums
+
+    shares = np.stack([w[0] for w in windows])  # (bays, phases, width)
+    moves = np.stack([w[1] for w in windows])
+    n_bays, n_phases, width = shares.shape
+    flat = shares.reshape(n_bays * n_phases, width)
+    moved = np.flatnonzero(moves.ravel())
+    nf = plan.twiddle.shape[1]
+    m_fft = plan.roots.size
+    n_right = int(np.count_nonzero(right))
+    assert right[:n_right].all()  # the bays in order: those right of the seat first
+    table_r, table_i = plan.table_r, plan.table_i
+    e_max = int(exponents.max())
+    n_chunks = s_coefs[0][0].shape[0]
+    pads_r = np.zeros((n_chunks, n_bays, CHUNK_BINS))
+    pads_i = np.zeros((n_chunks, n_bays, CHUNK_BINS))
+    for c in range(n_chunks):
+        k0 = 1 + c * CHUNK_BINS
+        k1 = min(k0 + CHUNK_BINS, nf)
+        vr = np.zeros((n_bays * n_phases, CHUNK_BINS))
+        vi = np.zeros((n_bays * n_phases, CHUNK_BINS))
+        np.matmul(flat, table_r[:, k0:k1], out=vr[:, : k1 - k0])
+        np.matmul(flat, table_i[:, k0:k1], out=vi[:, : k1 - k0])
+        if moved.size:
+            turn = plan.roots[(moves.ravel()[moved, None] * np.arange(k0, k1)) % m_fft]
+            v = (vr[moved, : k1 - k0] + 1j * vi[moved, : k1 - k0]) * turn
+            vr[moved, : k1 - k0], vi[moved, : k1 - k0] = v.real, v.imag
+        powers = np.ones((e_max + 1, lam.shape[0], CHUNK_BINS), complex)
+        lam_c = np.ones((lam.shape[0], CHUNK_BINS), complex)
+        lam_c[:, : k1 - k0] = lam[:, k0 - 1 : k1 - 1]
+        for e in range(1, e_max + 1):  # lambda^e by products, as the bay loop's
+            np.multiply(powers[e - 1], lam_c, out=powers[e])
+        shape = (n_bays, n_phases, CHUNK_BINS)
+        pad_sums(vr.reshape(shape), vi.reshape(shape), s_coefs[0][0][c], s_coefs[0][1][c],
+                 s_coefs[1][0][c], s_coefs[1][1][c], np.ascontiguousarray(powers.real),
+                 np.ascontiguousarray(powers.imag), exponents, n_right, pads_r[c],
+                 pads_i[c])  # fmt: skip
+    pads = np.zeros((n_bays, nf), complex)
+    pads[:, 1:] = (pads_r + 1j * pads_i).transpose(1, 0, 2).reshape(n_bays, -1)[:, : nf - 1]
+    return pads, shares.sum(axis=2)
 
 
 def _rail_at_seat(lat, phases: np.ndarray):
