@@ -386,18 +386,9 @@ def seat_force_blocks(
     # the phases' spectra by direct sums over their windows (short bursts) or by FFT
     direct = _direct_plan(parts, idx, b_lo, first - pre, m_fft, grid_per_bay, transfers)
     # on local supports with direct sums, every bay's pad force at once, a chunk of bins
-    # at a time (_local_pad_spectra): the phases' window shifts e^(-2 pi i k s_q / m)
-    # go into their amplitudes once (kept with the block grid's terms for the other
-    # wheels); else bay by bay (the slab's rail sums take each bay's spectra)
+    # at a time (_local_pad_spectra); else bay by bay (the slab's rail sums take each
+    # bay's spectra)
     batched = direct is not None and local
-    if direct is not None and batched:
-        s_key = ("shifted", key, tuple(direct.start))
-        if transfers is not None and s_key in transfers:
-            s_coefs = transfers[s_key]
-        else:
-            s_coefs = [_chunked_parts(c * direct.twiddle[:, None, 1:]) for c in coefs]
-            if transfers is not None:
-                transfers[s_key] = s_coefs
     waves, term = np.empty_like(lam), np.empty_like(lam)
     n_reach = int(round(reach / spacing))
     edges = {seat - n_reach: None, seat + n_reach - 1: None}  # the outermost whole bays
@@ -409,7 +400,7 @@ def seat_force_blocks(
                    for b in loaded]  # fmt: skip
         bay_pads, bay_dc = _local_pad_spectra(
             windows, np.where(bay_ms >= 1, bay_ms - 1, -bay_ms), bay_ms >= 1, direct,
-            s_coefs, lam,
+            coefs, lam,
         )  # fmt: skip
     for i, b in enumerate(loaded):
         bay = int(b + b_lo)
@@ -768,39 +759,21 @@ def _direct_spectra(parts, bay: int, sample: np.ndarray, plan: _Direct,
 CHUNK_BINS = 256
 
 
-def _chunked_parts(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Amplitudes (phases, J, nf) as the real and imaginary parts of chunks of
-    :data:`CHUNK_BINS` bins, (chunks, phases, J, CHUNK_BINS) each (zero past ``nf``),
-    each chunk contiguous for :func:`solver.track.seat_sums.pad_sums`."""
-    n_phases, n_waves, nf = c.shape
-    n_chunks = -(-nf // CHUNK_BINS)
-    out = []
-    for part in (c.real, c.imag):
-        chunks = np.zeros((n_phases, n_waves, n_chunks * CHUNK_BINS))
-        chunks[:, :, :nf] = part
-        out.append(
-            np.ascontiguousarray(
-                chunks.reshape(n_phases, n_waves, n_chunks, CHUNK_BINS).transpose(2, 0, 1, 3)
-            )
-        )
-    return out[0], out[1]
-
-
 def _local_pad_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _Direct,
-                       s_coefs, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                       coefs, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Every loaded bay's pad force spectrum [N s] at the seat on local supports, and
     its phases' 0 Hz spectra: ``((bays, m/2 + 1), (bays, phases))``, the first's 0 Hz
     bin left 0 (the static share's, the caller's).
 
     ``windows`` each bay's :func:`_bay_windows`; ``exponents`` its multipliers' power
-    ``e`` and ``right`` whether it is right of the seat (amplitudes ``s_coefs[0]``,
-    else ``[1]``: :func:`seat_force_blocks`' amplitudes with the windows' shifts in
-    them). Bin by bin the sums of :func:`seat_force_blocks`' bay loop, ``sum_j
-    lambda_j^e sum_q r'_qj V_q`` (``V_q`` the window sums of :func:`_direct_spectra`),
-    for all bays a chunk of :data:`CHUNK_BINS` bins at a time: the window sums of every
-    bay as one product with the table's chunk, each phase's amplitudes read once for all
-    the bays of its side (not an 8 MB spectrum and a 16 MB amplitude set streamed per
-    bay)."""
+    ``e`` and ``right`` whether it is right of the seat (amplitudes ``coefs[0]``, else
+    ``[1]``, (phases, J, nf - 1)). Bin by bin the sums of :func:`seat_force_blocks`' bay
+    loop, ``sum_j lambda_j^e sum_q r_qj U_q``, as ``sum_j lambda_j^e sum_q r'_qj V_q``
+    (``V_q`` the window sums of :func:`_direct_spectra`, ``r'_qj`` the amplitudes times
+    the window's shift ``e^(-2 pi i k s_q / m)``), for all bays a chunk of
+    :data:`CHUNK_BINS` bins at a time: the window sums of every bay as one product with
+    the table's chunk, each phase's amplitudes read once for all the bays of its side
+    (not an 8 MB spectrum and a 16 MB amplitude set streamed per bay)."""
     from solver.track.seat_sums import pad_sums
 
     shares = np.stack([w[0] for w in windows])  # (bays, phases, width)
@@ -814,7 +787,7 @@ def _local_pad_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: 
     assert right[:n_right].all()  # the bays in order: those right of the seat first
     table_r, table_i = plan.table_r, plan.table_i
     e_max = int(exponents.max())
-    n_chunks = s_coefs[0][0].shape[0]
+    n_chunks = -(-(nf - 1) // CHUNK_BINS)
     pads_r = np.zeros((n_chunks, n_bays, CHUNK_BINS))
     pads_i = np.zeros((n_chunks, n_bays, CHUNK_BINS))
     for c in range(n_chunks):
@@ -833,11 +806,16 @@ def _local_pad_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: 
         lam_c[:, : k1 - k0] = lam[:, k0 - 1 : k1 - 1]
         for e in range(1, e_max + 1):  # lambda^e by products, as the bay loop's
             np.multiply(powers[e - 1], lam_c, out=powers[e])
+        parts = []  # the shifted amplitudes' real and imaginary parts, each side's
+        for coef in coefs:
+            shifted = np.zeros((n_phases, coef.shape[1], CHUNK_BINS), complex)
+            np.multiply(coef[:, :, k0 - 1 : k1 - 1], plan.twiddle[:, None, k0:k1],
+                        out=shifted[:, :, : k1 - k0])  # fmt: skip
+            parts += [np.ascontiguousarray(shifted.real), np.ascontiguousarray(shifted.imag)]
         shape = (n_bays, n_phases, CHUNK_BINS)
-        pad_sums(vr.reshape(shape), vi.reshape(shape), s_coefs[0][0][c], s_coefs[0][1][c],
-                 s_coefs[1][0][c], s_coefs[1][1][c], np.ascontiguousarray(powers.real),
-                 np.ascontiguousarray(powers.imag), exponents, n_right, pads_r[c],
-                 pads_i[c])  # fmt: skip
+        pad_sums(vr.reshape(shape), vi.reshape(shape), *parts,
+                 np.ascontiguousarray(powers.real), np.ascontiguousarray(powers.imag),
+                 exponents, n_right, pads_r[c], pads_i[c])  # fmt: skip
     pads = np.zeros((n_bays, nf), complex)
     pads[:, 1:] = (pads_r + 1j * pads_i).transpose(1, 0, 2).reshape(n_bays, -1)[:, : nf - 1]
     return pads, shares.sum(axis=2)
