@@ -494,3 +494,36 @@ def test_line_pass_displacements_from_the_plate_rows_are_the_products(medium):
         assert np.all(np.isfinite(got))
         for i in range(f.size):  # each frequency against its own largest entry
             assert np.abs(got[i] - ref[i]).max() <= 5e-14 * np.abs(ref[i]).max(), f[i]
+
+
+@reads_small_slab_part
+def test_systems_from_the_products_are_numpys_bitwise(small_slab_part):
+    """The kept overlaps' systems of eq. (1) are built in one compiled pass from the real
+    products (system.system_matrices, Fortran order, the complex product numpy's own FMA
+    form), and Gamma is unpacked only where read (mobility.PackedMobility): each matrix is
+    bitwise ``diag(p) Gamma + diag(M)`` as numpy forms it from the unpacked Gamma, and
+    PackedMobility's rows and whole are unpack_products' (array_equal, no tolerance)."""
+    from solver.slab_ground.mobility import PackedMobility, unpack_products, weighted_products
+    from solver.slab_ground.system import system_matrices
+
+    model, _ = small_slab_part
+    base = model.base
+    f = np.array([0.0, 3.0, 17.0, 40.0, 41.5])
+    products = weighted_products(base.quadrature.weights(base.kernel, f), base.overlaps)
+    omega2 = (2.0 * np.pi * f) ** 2
+    plate = np.asarray(base.plate_stiffness(f)).reshape(-1, 1)
+    rows = slice(1, 4)
+    for both, idx in zip(products, base.modes.classes, strict=True):
+        gamma = unpack_products(both, rows)
+        p = (plate * base.modes.wavenumber[idx] ** 4 - base.mass_per_area * omega2[:, None])[rows]
+        norm = base.modes.norm[idx]
+        ref = np.multiply(p[:, :, None], gamma)
+        ref.reshape(3, -1)[:, :: idx.size + 1] += norm[None, :]
+        out = np.empty(3 * idx.size**2, dtype=complex)
+        mine = system_matrices(both, rows, p, norm, out)
+        assert all(m.flags.f_contiguous for m in mine)
+        assert np.array_equal(np.ascontiguousarray(mine).view(float), ref.view(float))
+        lazy = PackedMobility(both, rows, idx.size)
+        pick = np.array([0, idx.size - 1, idx.size // 2])
+        assert np.array_equal(lazy.rows(pick).view(float), gamma[:, pick].view(float))
+        assert np.array_equal(lazy.full().view(float), gamma.view(float))

@@ -468,6 +468,40 @@ def unpack_products(
     return gamma.reshape(re.shape[0], nc, nc)
 
 
+class PackedMobility:
+    """``Gamma`` (nrows, nc, nc) of one chunk of frequencies and one class, held as its
+    rows ``rows`` of the real products ``both`` (``mobility.weighted_products``) and
+    unpacked on demand: the same values as ``mobility.unpack_products(both, rows)``.
+    Valid while ``both`` is (its span of frequencies)."""
+
+    def __init__(self, both: np.ndarray, rows: slice, nc: int):
+        self.both, self.slice, self.nc = both, rows, nc
+        self.shape = (rows.stop - rows.start, nc, nc)
+
+    def rows(self, index: np.ndarray) -> np.ndarray:
+        """``Gamma[:, index]`` (nrows, len(index), nc) complex."""
+        nf = self.both.shape[0] // 2
+        at = packed_index(self.nc)[1].reshape(self.nc, self.nc)[index]
+        out = np.empty((self.shape[0], len(index), self.nc), dtype=complex)
+        out.real = self.both[self.slice][:, at]
+        out.imag = self.both[nf + self.slice.start : nf + self.slice.stop][:, at]
+        return out
+
+    def full(self) -> np.ndarray:
+        """``Gamma`` (nrows, nc, nc) complex, a new array."""
+        return unpack_products(self.both, self.slice)
+
+
+def mobility_rows(gamma: np.ndarray | PackedMobility, index: np.ndarray) -> np.ndarray:
+    """``Gamma[:, index]`` of a class's mobilities, an array or :class:`PackedMobility`."""
+    return gamma.rows(index) if isinstance(gamma, PackedMobility) else gamma[:, index]
+
+
+def mobility_full(gamma: np.ndarray | PackedMobility) -> np.ndarray:
+    """``Gamma`` (nrows, nc, nc) of an array or :class:`PackedMobility`."""
+    return gamma.full() if isinstance(gamma, PackedMobility) else gamma
+
+
 def mobility_matrices(
     weights: np.ndarray, overlaps: list[np.ndarray], chunk: int = 64
 ) -> list[np.ndarray]:

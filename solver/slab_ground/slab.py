@@ -43,15 +43,17 @@ from solver.ground.halfspace import rayleigh_wavenumber
 from solver.ground.kernel import GroundKernel
 from solver.scenario import Ground, SlabPlate
 from solver.slab_ground.mobility import (
+    PackedMobility,
     RadialQuadrature,
     RadialWeights,
     mobility_by_panel,
+    mobility_full,
     mobility_matrices,
+    mobility_rows,
     mode_positions,
     nested_maps,
     overlap_matrices,
     receiver_transforms,
-    unpack_products,
     weighted_products,
 )
 from solver.slab_ground.plate_modes import PlateModes, mode_shape_1d, truncate
@@ -401,14 +403,16 @@ class SlabGround:
             for idx, cols, gamma, s_c, _ in parts:
                 block = block_index(idx, cols)
                 s[block] = s_c
-                q[block] = (gamma @ s_c) / norm[idx][None, :, None]
+                q[block] = (mobility_full(gamma) @ s_c) / norm[idx][None, :, None]
             yield sl, q, s
 
     def class_solutions(self, frequency: np.ndarray, rhs: np.ndarray):
         """Yield ``(slice, parts)`` per frequency chunk of eq. (1) for the modal loads
         ``rhs`` (nm, nr): per parity class solved with a nonzero load, ``(idx, cols,
         gamma, s_c, p)``, its modes ``idx``, the load columns ``cols`` that reach it, its
-        mobilities ``Gamma`` (chunk, nc, nc) [m^5/N], traction coefficients ``s_c``
+        mobilities ``Gamma`` (chunk, nc, nc) [m^5/N] (an array, or on the kept overlaps a
+        ``mobility.PackedMobility`` that unpacks the rows asked for), traction coefficients
+        ``s_c``
         (chunk, nc, ncols) [Pa per unit rhs] (``q_c = Gamma s_c / M``) and the plate
         terms ``p`` (chunk, nc) [N/m^3]. A short grid summed panel by panel
         (:meth:`_panel_sum`) is one chunk.
@@ -420,21 +424,18 @@ class SlabGround:
         if panel:
             step = max(step, frequency.size)
         # on the kept overlaps, the real products of PRODUCT_FREQUENCIES at a time (whole
-        # chunks), each chunk's and class's Gamma unpacked from them when it is solved
+        # chunks), each chunk's and class's system built from them when it is solved
+        # (system.system_matrices: Gamma itself is not unpacked, its rows are when read)
         span = step * max(1, PRODUCT_FREQUENCIES // step)
         held, products, gammas = slice(0, 0), [], []
-        # flat buffers kept over the chunks (each class's Gamma, one system matrix, the
-        # packed values): the same values as new arrays, without faulting in tens of
-        # megabytes of fresh temporaries per chunk and class; a chunk's Gamma is valid
-        # until the next chunk is asked for
+        # one system buffer kept over the chunks: the same values as new arrays, without
+        # faulting in tens of megabytes of fresh temporaries per chunk and class; a
+        # chunk's Gamma is valid until the next chunk is asked for
         sizes = [c.size for c in self.modes.classes]
         rows_max = min(step, frequency.size)
-        kept: list[np.ndarray | None] = [None] * len(sizes)
-        work = None
-        if not panel:
-            kept = [np.empty(rows_max * n * n, dtype=complex) for n in sizes]
-            work = np.empty(rows_max * max(sizes) * (max(sizes) + 1) // 2, dtype=complex)
         system = np.empty(rows_max * max(sizes) ** 2, dtype=complex)
+        if not panel:
+            from solver.slab_ground.system import system_matrices  # compiled (numba)
         for start in range(0, frequency.size, step):
             f = frequency[start : start + step]
             omega2 = (2.0 * np.pi * f) ** 2
@@ -452,14 +453,15 @@ class SlabGround:
                 cols = np.flatnonzero(np.any(rhs[idx] != 0, axis=0))
                 if cols.size == 0:
                     continue
+                p = plate * kk4[idx][None, :] - self.mass_per_area * omega2[:, None]
                 if panel:
                     gamma = gammas[c]
-                else:
-                    gamma = unpack_products(products[c], rows, kept[c], work)
-                p = plate * kk4[idx][None, :] - self.mass_per_area * omega2[:, None]
-                mat = system[: gamma.size].reshape(gamma.shape)
-                np.multiply(p[:, :, None], gamma, out=mat)
-                mat.reshape(f.size, -1)[:, :: idx.size + 1] += norm[idx][None, :]  # diagonal
+                    mat = system[: gamma.size].reshape(gamma.shape)
+                    np.multiply(p[:, :, None], gamma, out=mat)
+                    mat.reshape(f.size, -1)[:, :: idx.size + 1] += norm[idx][None, :]  # diagonal
+                else:  # Fortran-ordered matrices, from the products in one pass
+                    gamma = PackedMobility(products[c], rows, idx.size)
+                    mat = system_matrices(products[c], rows, p, norm[idx], system)
                 b = np.broadcast_to(rhs[np.ix_(idx, cols)], (f.size, idx.size, cols.size))
                 parts.append((idx, cols, gamma, np.linalg.solve(mat, b), p))
             yield slice(start, start + f.size), parts
@@ -493,7 +495,7 @@ class SlabGround:
         hit[ii[np.any(cancels, axis=0)]] = True
         rows = np.flatnonzero(hit | np.any(p == 0, axis=0))
         if rows.size:
-            q[:, rows] = (gamma[:, rows] @ s_c) / norm[rows][None, :, None]
+            q[:, rows] = (mobility_rows(gamma, rows) @ s_c) / norm[rows][None, :, None]
         return q
 
     def point_receptance(self, frequency: np.ndarray, x: float, y: float) -> np.ndarray:
