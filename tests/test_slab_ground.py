@@ -497,11 +497,14 @@ def test_line_pass_displacements_from_the_plate_rows_are_the_products(medium):
 
 
 @reads_small_slab_part
-def test_systems_from_the_products_are_numpys_bitwise(small_slab_part):
+def test_systems_from_the_products_are_numpys(small_slab_part):
     """The kept overlaps' systems of eq. (1) are built in one compiled pass from the real
     products (system.system_matrices, Fortran order, the complex product numpy's own FMA
     form), and Gamma is unpacked only where read (mobility.PackedMobility): each matrix is
-    bitwise ``diag(p) Gamma + diag(M)`` as numpy forms it from the unpacked Gamma, and
+    ``diag(p) Gamma + diag(M)`` as numpy forms it from the unpacked Gamma, to one rounding
+    of each product's parts (bitwise where numpy's complex multiply is the FMA loop, as on
+    AVX2; a CPU whose numpy loop rounds differently differs by an ulp, which a bitwise
+    assertion would fail on while the solver's results agree to round-off), and
     PackedMobility's rows and whole are unpack_products' (array_equal, no tolerance)."""
     from solver.slab_ground.mobility import PackedMobility, unpack_products, weighted_products
     from solver.slab_ground.system import system_matrices
@@ -522,7 +525,10 @@ def test_systems_from_the_products_are_numpys_bitwise(small_slab_part):
         out = np.empty(3 * idx.size**2, dtype=complex)
         mine = system_matrices(both, rows, p, norm, out)
         assert all(m.flags.f_contiguous for m in mine)
-        assert np.array_equal(np.ascontiguousarray(mine).view(float), ref.view(float))
+        mine = np.ascontiguousarray(mine)
+        scale = np.abs(p)[:, :, None] * np.abs(gamma)
+        scale.reshape(3, -1)[:, :: idx.size + 1] += np.abs(norm)[None, :]
+        assert np.all(np.abs(mine - ref) <= 4 * np.finfo(float).eps * scale)
         lazy = PackedMobility(both, rows, idx.size)
         pick = np.array([0, idx.size - 1, idx.size // 2])
         assert np.array_equal(lazy.rows(pick).view(float), gamma[:, pick].view(float))
