@@ -204,15 +204,24 @@ def rfft_padded(x, plan, out_re, out_im, work_re, work_im):
         work_re[i + 1] = 0.0
         work_im[i + 1] = 0.0
     _cfft_permuted(work_re, work_im, plan, 1.0)
-    w_re, w_im = plan.w_re, plan.w_im
+    _split_spectrum(work_re, work_im, plan.w_re, plan.w_im, out_re, out_im)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _split_spectrum(z_re, z_im, w_re, w_im, out_re, out_im):  # pragma: no cover - compiled
+    """``out = X``, the ``n + 1`` bins of the real FFT of length ``2 n`` from ``Z`` (n,),
+    the complex FFT of its even and odd samples (natural order): ``X[k] = E[k] + W^k
+    O[k]`` (the module docstring); each row of :func:`rfft_padded_rows` and the one of
+    :func:`rfft_padded`, on contiguous arrays."""
+    n = z_re.size
     # k = 0 and k = n: Z[0] with itself, X[0] = Re Z + Im Z, X[n] = Re Z - Im Z
-    out_re[0] = work_re[0] + work_im[0]
+    out_re[0] = z_re[0] + z_im[0]
     out_im[0] = 0.0
-    out_re[n] = work_re[0] - work_im[0]
+    out_re[n] = z_re[0] - z_im[0]
     out_im[n] = 0.0
     for k in range(1, n):
-        zr, zi = work_re[k], work_im[k]
-        cr, ci = work_re[n - k], -work_im[n - k]  # conj Z[n - k]
+        zr, zi = z_re[k], z_im[k]
+        cr, ci = z_re[n - k], -z_im[n - k]  # conj Z[n - k]
         er, ei = 0.5 * (zr + cr), 0.5 * (zi + ci)
         orr, oi = 0.5 * (zi - ci), -0.5 * (zr - cr)  # O = (Z - conj Z[n-k]) / (2 i)
         out_re[k] = er + w_re[k] * orr - w_im[k] * oi
@@ -300,6 +309,7 @@ def rfft_padded_rows(x, plan, lanes, out_re, out_im, work_re, work_im):
     rev = plan.rev
     w_re, w_im = plan.w_re, plan.w_im
     L = LANES
+    row_re, row_im = np.empty(n), np.empty(n)
     for r0 in range(0, m, L):
         rows = min(L, m - r0)
         if rows < L:
@@ -334,20 +344,13 @@ def rfft_padded_rows(x, plan, lanes, out_re, out_im, work_re, work_im):
                     work_re[at + 3 * L + lane] = a_r - c_i
                     work_im[at + 3 * L + lane] = a_i + c_r
             _stages_lanes(work_re, work_im, lanes, 1.0)
+        # each lane's Z gathered into one contiguous row first: the split on the lanes
+        # in place (stride LANES, and Z[n - k] backwards) was as slow as the butterflies
         for lane in range(rows):
-            r = r0 + lane
-            o_re, o_im = out_re[r], out_im[r]
-            o_re[0] = work_re[lane] + work_im[lane]
-            o_im[0] = 0.0
-            o_re[n] = work_re[lane] - work_im[lane]
-            o_im[n] = 0.0
-            for k in range(1, n):
-                zr, zi = work_re[L * k + lane], work_im[L * k + lane]
-                cr, ci = work_re[L * (n - k) + lane], -work_im[L * (n - k) + lane]
-                er, ei = 0.5 * (zr + cr), 0.5 * (zi + ci)
-                orr, oi = 0.5 * (zi - ci), -0.5 * (zr - cr)
-                o_re[k] = er + w_re[k] * orr - w_im[k] * oi
-                o_im[k] = ei + w_re[k] * oi + w_im[k] * orr
+            for k in range(n):
+                row_re[k] = work_re[L * k + lane]
+                row_im[k] = work_im[L * k + lane]
+            _split_spectrum(row_re, row_im, w_re, w_im, out_re[r0 + lane], out_im[r0 + lane])
 
 
 @compile_lock.locked
