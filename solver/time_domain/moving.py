@@ -317,6 +317,7 @@ def fitted_kernels(
         pieces = []
         alpha[0] = static_target(alpha[0])
         alpha = alpha.reshape(-1, n_dist, grid.size)
+        grid_fit.forget()  # the factorisations of the last position's weights
         for d in range(n_dist):
             # weights of this distance's own size (relative accuracy of a transfer where
             # the point receptance is large); its lag-0 column's direct term (the point
@@ -365,6 +366,9 @@ class _FixedConstantFit:
     dropped: the minimum-norm least-squares solution ``numpy.linalg.lstsq`` (LAPACK
     ``gelsd``, the same cut) returns (Golub & Van Loan, Matrix Computations, 4th ed.,
     §5.5.1), to rounding, at the cost of one ``U^T b`` product for the right-hand sides.
+    A weight met again since :meth:`forget` (the caller's position: on a symmetric track
+    the distances ``-d`` and ``+d`` have one lag-0 receptance, so one weight) reuses its
+    factorisation and direct term: the same matrix, the same numbers.
     """
 
     def __init__(self, fit: TrackFit) -> None:
@@ -377,6 +381,17 @@ class _FixedConstantFit:
             fit.passive_frequency, fit.passive_weight, self.real, self.cplx, dt
         )
         self._phi_direct: np.ndarray | None = None  # with the direct term's column
+        # the factorisations and direct terms of the weights (and lag-0 responses) met
+        # since forget(): a symmetric track's distances -d and +d have the same lag-0
+        # receptance bit for bit (a continuous track's, |x - x_load|), so the same weight
+        # and direct term, and their systems the same matrix
+        self._svd: dict[bytes, tuple[np.ndarray, ...]] = {}
+        self._direct: dict[bytes, float] = {}
+
+    def forget(self) -> None:
+        """Drop the factorisations kept by :meth:`residues` and :meth:`direct_term`."""
+        self._svd.clear()
+        self._direct.clear()
 
     def direct_term(self, response: np.ndarray, weight: np.ndarray) -> float:
         """The direct term [m/N] of ``fit_discrete(fit.frequency, response, fit.poles,
@@ -384,13 +399,18 @@ class _FixedConstantFit:
         response (nf,) [m/N], weight (nf,): the same least squares
         (:func:`~.least_squares.weighted_lstsq`) on the same basis, which is built once
         here instead of once per response distance."""
+        b = np.asarray(response, dtype=complex).reshape(-1, 1)
+        w = np.asarray(weight, dtype=float)
+        key = b.tobytes() + w.tobytes()
+        known = self._direct.get(key)
+        if known is not None:  # the same least squares, met since forget()
+            return known
         if self._phi_direct is None:
             ones = np.ones((self.phi.shape[0], 1))
             self._phi_direct = np.concatenate([self.phi, ones], axis=1)
-        b = np.asarray(response, dtype=complex).reshape(-1, 1)
-        w = np.asarray(weight, dtype=float)
         coef = least_squares.weighted_lstsq(self._phi_direct, b, w, None)
-        return float(coef[self.phi.shape[1]].astype(float)[0])
+        out = self._direct[key] = float(coef[self.phi.shape[1]].astype(float)[0])
+        return out
 
     def residues(self, response: np.ndarray, weight: np.ndarray, constant: float) -> np.ndarray:
         """Complex residues ``c_k`` (n_resp, n_poles) [m/N] of the columns of ``response``
@@ -398,14 +418,18 @@ class _FixedConstantFit:
         from solver.time_domain.vector_fit import _complex_residues
 
         nf = self.phi.shape[0]
-        a = weight[:, None] * self.phi
-        rows = [a.real, a.imag] if self.zero_rows is None else [a.real, a.imag, self.zero_rows]
-        a = np.concatenate(rows, axis=0)
-        norms = np.linalg.norm(a, axis=0)
-        norms[norms == 0.0] = 1.0
-        u, sv, vt = np.linalg.svd(a / norms, full_matrices=False)
-        keep = sv > np.finfo(float).eps * max(a.shape) * sv[0]
-        u, sv, vt = u[:, keep], sv[keep], vt[keep]
+        key = np.ascontiguousarray(weight, dtype=float).tobytes()
+        factors = self._svd.get(key)
+        if factors is None:  # else the same matrix, factored since forget()
+            a = weight[:, None] * self.phi
+            rows = [a.real, a.imag] if self.zero_rows is None else [a.real, a.imag, self.zero_rows]
+            a = np.concatenate(rows, axis=0)
+            norms = np.linalg.norm(a, axis=0)
+            norms[norms == 0.0] = 1.0
+            u, sv, vt = np.linalg.svd(a / norms, full_matrices=False)
+            keep = sv > np.finfo(float).eps * max(a.shape) * sv[0]
+            factors = self._svd[key] = (u[:, keep], sv[keep], vt[keep], norms)
+        u, sv, vt, norms = factors
         b_re = weight[:, None] * (response.real - constant)
         b_im = weight[:, None] * response.imag
         utb = u[:nf].T @ b_re + u[nf : 2 * nf].T @ b_im  # the extra rows' targets are 0
