@@ -36,8 +36,8 @@ from solver.time_domain.green import (
     truncation_error,
 )
 from solver.time_domain.rational import (
+    block_powers,
     discrete_basis,
-    discrete_powers,
     zero_imag_rows,
 )
 from solver.track import periodic
@@ -291,8 +291,8 @@ def fitted_kernels(
     (residues interpolated in distance, four-point Lagrange, past the near lags).
     The basis of those fits and its passivity rows are built once, and each distance's
     fit of all its grid columns is one factorisation (:class:`_FixedConstantFit`).
-    ``powers``: :func:`~solver.time_domain.rational.discrete_powers` of the fit's poles
-    for ``n_taps`` lags, if the caller has them already.
+    ``powers``: :func:`~solver.time_domain.rational.block_powers` of the fit's poles
+    for ``n_taps`` lags (``E_k^(m-1)``), if the caller has them already.
     Returns ``taps`` [m/N] (n_pos, n_dist, n_taps) and the static receptance the kernel
     sums to at zero speed (n_pos, n_dist) [m/N] (``nan`` when ``speed > 0``).
     """
@@ -302,7 +302,7 @@ def fitted_kernels(
     n_dist = distances.size
     n_near, grid, i0, weights = _distance_grid(speed, dt, n_taps, dx, n_near)
     if powers is None:
-        powers = discrete_powers(fit.poles, dt, n_taps)  # (L, n)
+        powers = block_powers(fit.poles, dt, n_taps)  # (L, n)
     if speed != 0.0:
         p_ri = np.concatenate([powers.real, -powers.imag], axis=1)  # (L, 2 n)
     grid_fit = _FixedConstantFit(fit)
@@ -486,7 +486,7 @@ def fitted_kernel_family(
     own = lead == 0.0
     taps = np.empty((n_pos, lead.size, n_taps))
     static = np.full((n_pos, lead.size), np.nan)
-    powers = discrete_powers(fit.poles, fit.discrete.dt, n_taps)  # shared by both calls
+    powers = block_powers(fit.poles, fit.discrete.dt, n_taps)  # shared by both calls
     t_own, s_own = fitted_kernels(
         track, fit, np.zeros(1), speed, n_taps, dx, n_near, progress, powers
     )

@@ -57,6 +57,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from solver.time_domain.rational import block_powers
 from solver.time_domain.vector_fit import _all_poles, _complex_residues, _pair_columns, _split
 
 #: target margin of the largest eigenvalue of ``P`` (1), over the point receptance's peak
@@ -227,21 +228,7 @@ def correction_taps(coef: np.ndarray, poles: np.ndarray, dt: float, n_taps: int)
     ``coef`` (n, n_col): ``h[0] = 0``, ``h[m] = sum_k c_k E_k^(m-1)``."""
     real, cplx = _split(poles)
     residues = _complex_residues(coef, real.size)
-    return (_block_powers(_all_poles(real, cplx), dt, n_taps) @ residues).real
-
-
-def _block_powers(poles: np.ndarray, dt: float, n_taps: int) -> np.ndarray:
-    """:func:`~.rational.discrete_powers` (``E_k^(m-1)``, row 0 zero), (n_taps, n), as
-    products ``E^(q B) E^r`` of two tables of ``~sqrt(n_taps)`` rows: one complex
-    exponential per table entry instead of per tap (equal to a few roundings)."""
-    z = np.asarray(poles, dtype=complex) * dt
-    block = max(1, int(np.ceil(np.sqrt(max(n_taps - 1, 1)))))
-    n_block = -(-(n_taps - 1) // block)
-    small = np.exp(np.arange(block, dtype=float)[:, None] * z[None, :])
-    big = np.exp(block * np.arange(n_block, dtype=float)[:, None] * z[None, :])
-    out = np.zeros((n_taps, z.size), dtype=complex)
-    out[1:] = (big[:, None, :] * small[None, :, :]).reshape(-1, z.size)[: n_taps - 1]
-    return out
+    return (block_powers(_all_poles(real, cplx), dt, n_taps) @ residues).real
 
 
 def correction_poles(poles: np.ndarray, f_top: float, f_nyquist: float) -> np.ndarray:

@@ -149,6 +149,22 @@ def discrete_powers(poles: np.ndarray, dt: float, n_taps: int) -> np.ndarray:
     return out
 
 
+def block_powers(poles: np.ndarray, dt: float, n_taps: int) -> np.ndarray:
+    """:func:`discrete_powers` (``E_k^(m-1)``, row 0 zero), (n_taps, n), as products
+    ``E^(q B) E^r`` of two tables of ``~sqrt(n_taps)`` rows: one complex exponential per
+    table entry instead of per tap (a fifth of the CPU on 3e4 taps). Equal to a few
+    roundings: each way rounds the exponent ``p dt (m - 1)``, whose imaginary part
+    reaches ``~pi m`` (1e-11 relative on the last of 3e4 taps, either way)."""
+    z = np.asarray(poles, dtype=complex) * dt
+    block = max(1, int(np.ceil(np.sqrt(max(n_taps - 1, 1)))))
+    n_block = -(-(n_taps - 1) // block)
+    small = np.exp(np.arange(block, dtype=float)[:, None] * z[None, :])
+    big = np.exp(block * np.arange(n_block, dtype=float)[:, None] * z[None, :])
+    out = np.zeros((n_taps, z.size), dtype=complex)
+    out[1:] = (big[:, None, :] * small[None, :, :]).reshape(-1, z.size)[: n_taps - 1]
+    return out
+
+
 def discrete_taps(poles, dt, residues, constant, n_taps: int) -> np.ndarray:
     """The kernel of :class:`DiscreteModel` [m/N], (n_taps, n_resp), real."""
     taps = (discrete_powers(poles, dt, n_taps) @ residues).real
