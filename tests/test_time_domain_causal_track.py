@@ -479,3 +479,40 @@ def test_column_fits_from_triangles_equal_one_svd_fit_per_column():
     assert np.max(np.abs(copies[0] - copies[1])) < 1e-8 * np.max(np.abs(twice.residues))
     miss = np.max(np.abs(twice(f) - exact), axis=0) / np.max(np.abs(exact), axis=0)
     assert np.all(miss < 1e-4)
+
+
+def test_fitted_transfers_reuse_a_weight_only_where_it_is_the_same(monkeypatch):
+    """The fitted kernels between three wheels (0, 2.5, 14.5 m) on the Euler-Winkler
+    beam at 20 m/s (a symmetric track: the leads -d and +d have one lag-0 receptance):
+    the residues' SVDs and direct terms kept per kernel position
+    (moving._FixedConstantFit) give the kernels bit for bit as computed anew for every
+    distance, with one factorisation per distance pair (three of the six)."""
+    from solver.time_domain import moving
+    from solver.time_domain.causal_fit import fit_track
+
+    track = EulerWinklerTrack()
+    offsets = np.array([0.0, 2.5, 14.5])
+    lead = np.unique(np.abs(offsets[None, :] - offsets[:, None]))
+    fit = fit_track(track, np.zeros(1), lead, np.linspace(10.0, 2000.0, 200), 1.0 / 20e3)
+    factored = []
+    svd = np.linalg.svd
+
+    def counted(*args, **kwargs):
+        factored.append(1)
+        return svd(*args, **kwargs)
+
+    def family():
+        factored.clear()
+        return moving.fitted_kernel_family(track, fit, offsets, 20.0, 600, 0.05, n_near=40,
+                                           fitted_transfers=True)  # fmt: skip
+
+    monkeypatch.setattr(moving.np.linalg, "svd", counted)
+    kept = family()
+    n_kept = len(factored)
+    cls = moving._FixedConstantFit
+    for name in ("residues", "direct_term"):  # nothing kept from an earlier distance
+        method = getattr(cls, name)
+        monkeypatch.setattr(cls, name, lambda self, *a, _m=method: (self.forget(), _m(self, *a))[1])
+    fresh = family()
+    np.testing.assert_array_equal(kept.taps, fresh.taps)
+    assert len(factored) == n_kept + 3  # own 1 + transfers 6 anew; 1 + 3 kept
