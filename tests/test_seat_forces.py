@@ -412,24 +412,25 @@ def _plain_blocks(track, force, dt, speed, x_start, seat):
     return outs
 
 
-@pytest.mark.parametrize("which", ["track", "slab"])
-def test_bay_blocks_are_the_plain_overlap_add(which, request):
+@pytest.mark.parametrize(("which", "seat"), [("track", 1), ("slab", -1)])
+def test_bay_blocks_are_the_plain_overlap_add(which, seat, request):
     """seat_force_blocks (each bay's amplitudes from one table of exponentials and two
     inverses, one reused buffer for the shares, the multipliers' powers by products)
     gives the forces of the same overlap-add written plainly (_plain_blocks: the
     lattice's pad and sleeper forces at every grid position by sleeper_forces), to
     1e-12 of the peak: a wheel at 20 m/s over 3 bays, 5 kHz, on the hysteretic
     ballasted track and the slab's coupled seats (measured: pad 5e-15, sleeper 2e-14
-    and 5e-14; the plain path takes the rail at the seat from the receptances, the
-    blocks from the sleeper ratio or by reciprocity)."""
+    and 3e-14; the plain path takes the rail at the seat from the receptances, the
+    blocks from the sleeper ratio or by reciprocity). On the slab the wheel crosses the
+    seat (bays -2..0, seat -1): the rail sums' closed forms of both sides, batched."""
     from solver.track.seat_forces import seat_force_blocks
 
     trk = request.getfixturevalue(which)
     dt, v, p0 = 2e-4, 20.0, 1e5
     t = dt * np.arange(300)
     force = p0 * (1.0 + 0.3 * np.exp(-(((t - 0.03) / 1e-3) ** 2)))
-    got = seat_force_blocks(trk, force, dt, v, -0.9, 1)[:2]
-    want = _plain_blocks(trk, force, dt, v, -0.9, 1)
+    got = seat_force_blocks(trk, force, dt, v, -0.9, seat)[:2]
+    want = _plain_blocks(trk, force, dt, v, -0.9, seat)
     for g, w in zip(got, want, strict=True):
         assert np.abs(w).max() > 0.2 * p0
         assert np.max(np.abs(g - w)) < 1e-12 * np.max(np.abs(w))

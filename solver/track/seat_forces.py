@@ -30,8 +30,8 @@ agree while the responses decay within their windows). A phase's share is only t
 samples of the wheel's two grid steps round it (~23 at 300 km/h and 50 kHz, in a block
 of 2^15): its spectrum on the block's grid is summed directly over that window
 (:func:`_direct_spectra`, one matrix product for all phases, to round-off the FFT's),
-not by an FFT of the whole block; on local supports every bay's sums over its phases
-are done together, a chunk of bins at a time (:func:`_local_pad_spectra`).
+not by an FFT of the whole block; every bay's sums over its phases (and on slabs its rail
+sums at the seat) are done together, a chunk of bins at a time (:func:`_batched_spectra`).
 
 The track is the scenario's own (:func:`solver.track.build_track` of ``scenario.track``,
 its loss factors under ``analysis.damping``, hysteretic or causal), the model of the
@@ -374,7 +374,7 @@ def seat_force_blocks(
     if local:
         ratio = extra
     else:
-        rail_sums, kp, mass_w2 = extra
+        rail_sums, kp, mass_w2, rail_terms = extra
     static = seat_reactions(track, np.zeros(1), step * np.arange(lo, hi + 1), seat)[0]
     # the multipliers' powers lambda^e, e = 0, 1, ... (one product more per bay
     # distance; e ulps of round-off, as exp(e log lambda) has)
@@ -385,10 +385,9 @@ def seat_force_blocks(
     spec = np.empty((grid_per_bay, freq.size), complex)
     # the phases' spectra by direct sums over their windows (short bursts) or by FFT
     direct = _direct_plan(parts, idx, b_lo, first - pre, m_fft, grid_per_bay, transfers)
-    # on local supports with direct sums, every bay's pad force at once, a chunk of bins
-    # at a time (_local_pad_spectra); else bay by bay (the slab's rail sums take each
-    # bay's spectra)
-    batched = direct is not None and local
+    # with direct sums, every bay's pad force (and on slabs its rail sums at the seat) at
+    # once, a chunk of bins at a time (_batched_spectra); else bay by bay
+    batched = direct is not None
     waves, term = np.empty_like(lam), np.empty_like(lam)
     n_reach = int(round(reach / spacing))
     edges = {seat - n_reach: None, seat + n_reach - 1: None}  # the outermost whole bays
@@ -398,9 +397,9 @@ def seat_force_blocks(
         bay_ms = seat - (loaded + b_lo)
         windows = [_bay_windows(parts, int(b + b_lo), idx - (int(first[b]) - pre), direct)
                    for b in loaded]  # fmt: skip
-        bay_pads, bay_dc = _local_pad_spectra(
+        bay_pads, bay_dc, bay_rails = _batched_spectra(
             windows, np.where(bay_ms >= 1, bay_ms - 1, -bay_ms), bay_ms >= 1, direct,
-            coefs, lam,
+            coefs, lam, None if local else rail_terms,
         )  # fmt: skip
     for i, b in enumerate(loaded):
         bay = int(b + b_lo)
@@ -428,8 +427,11 @@ def seat_force_blocks(
         if local:
             sleeper_w = pad_w * ratio
         else:  # F_s = (1 - m_s w^2 / k_p) R + m_s w^2 w_rail(x_n)
-            rail = np.zeros(freq.size, complex)
-            rail[dyn] = rail_sums(bay - seat, spec[:, dyn])
+            if batched:
+                rail = bay_rails[i]
+            else:
+                rail = np.zeros(freq.size, complex)
+                rail[dyn] = rail_sums(bay - seat, spec[:, dyn])
             sleeper_w = (1.0 - mass_w2 / kp) * pad_w + mass_w2 * rail
         specs = [pad_w, sleeper_w] + ([sleeper_w * base] if base is not None else [])
         if tail is not None and bay in edges:  # its seat forces for the estimate (2)
@@ -568,10 +570,13 @@ def _block_transfers(track: DiscreteTrack, m_fft: int, dt: float, grid_per_bay: 
     if local:
         extra = sleeper_ratio(track, omega)
     else:
+        phases = (track.spacing / grid_per_bay) * np.arange(grid_per_bay)
+        terms = _rail_terms(lat, phases)
         extra = (
-            _rail_at_seat(lat, (track.spacing / grid_per_bay) * np.arange(grid_per_bay)),
+            _rail_at_seat(lat, phases, terms),
             track.layers.pad.complex_stiffness(omega) + 0j * omega,
             track.layers.sleeper_mass * omega**2,
+            terms,
         )
     base = None if transmission is None else transmission(omega)
     return freq, coefs, lam, local, extra, base
@@ -754,16 +759,17 @@ def _direct_spectra(parts, bay: int, sample: np.ndarray, plan: _Direct,
     return out
 
 
-#: frequency bins per pass of :func:`_local_pad_spectra` (every bay's sums over the
+#: frequency bins per pass of :func:`_batched_spectra` (every bay's sums over the
 #: phases of a few hundred bins at a time, the amplitudes' and spectra's bins in cache)
 CHUNK_BINS = 256
 
 
-def _local_pad_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _Direct,
-                       coefs, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """Every loaded bay's pad force spectrum [N s] at the seat on local supports, and
-    its phases' 0 Hz spectra: ``((bays, m/2 + 1), (bays, phases))``, the first's 0 Hz
-    bin left 0 (the static share's, the caller's).
+def _batched_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _Direct,
+                     coefs, lam: np.ndarray, rail=None):  # fmt: skip
+    """Every loaded bay's pad force spectrum [N s] at the seat, its phases' 0 Hz
+    spectra and (``rail`` given) its rail sums at the seat: ``((bays, m/2 + 1), (bays,
+    phases), (bays, m/2 + 1) or None)``, the first's 0 Hz bin left 0 (the static
+    share's, the caller's), the last's 0 (as the bay loop's).
 
     ``windows`` each bay's :func:`_bay_windows`; ``exponents`` its multipliers' power
     ``e`` and ``right`` whether it is right of the seat (amplitudes ``coefs[0]``, else
@@ -773,7 +779,18 @@ def _local_pad_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: 
     the window's shift ``e^(-2 pi i k s_q / m)``), for all bays a chunk of
     :data:`CHUNK_BINS` bins at a time: the window sums of every bay as one product with
     the table's chunk, each phase's amplitudes read once for all the bays of its side
-    (not an 8 MB spectrum and a 16 MB amplitude set streamed per bay)."""
+    (not an 8 MB spectrum and a 16 MB amplitude set streamed per bay).
+
+    ``rail``: the :func:`_rail_terms` of the block grid, for the sums of
+    :func:`_rail_at_seat` of each bay in a pass of the same kernel: regrouped as
+    ``sum_j lambda_j^P g_j + sum_r rho_r^P' h_r`` (``P = |p|``, ``p`` the bay less
+    the seat), ``g_j = -sum_r (a1_rj su_r + b1_rj sv_r)`` and ``h_r = (1 + c_right) su_r``
+    for ``p >= 0`` (``P' = P``), ``g_j = -sum_r (a2_rj sv_r + b2_rj su_r)`` and
+    ``h_r = (1 + rho c_left) sv_r`` for ``p < 0`` (``P' = P - 1``), ``su_r = sum_q u_qr
+    U_q`` and ``sv``: ``J + J_r`` waves whose powers are the pad's (``e``: ``P`` left of
+    the seat, ``P - 1`` right of it, where ``lambda`` is folded into ``g``). The same
+    terms as the bay loop's in another order: round-off.
+    """
     from solver.track.seat_sums import pad_sums
 
     shares = np.stack([w[0] for w in windows])  # (bays, phases, width)
@@ -790,6 +807,12 @@ def _local_pad_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: 
     n_chunks = -(-(nf - 1) // CHUNK_BINS)
     pads_r = np.zeros((n_chunks, n_bays, CHUNK_BINS))
     pads_i = np.zeros((n_chunks, n_bays, CHUNK_BINS))
+    if rail is not None:
+        terms = rail
+        n_rail = terms.rho.shape[1]
+        c_sides = (1.0 + terms.rho * terms.c_left, 1.0 + terms.c_right)  # (nf - 1, Jr)
+        rails_r = np.zeros((n_chunks, n_bays, CHUNK_BINS))
+        rails_i = np.zeros((n_chunks, n_bays, CHUNK_BINS))
     for c in range(n_chunks):
         k0 = 1 + c * CHUNK_BINS
         k1 = min(k0 + CHUNK_BINS, nf)
@@ -816,12 +839,44 @@ def _local_pad_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: 
         pad_sums(vr.reshape(shape), vi.reshape(shape), *parts,
                  np.ascontiguousarray(powers.real), np.ascontiguousarray(powers.imag),
                  exponents, n_right, pads_r[c], pads_i[c])  # fmt: skip
+        if rail is not None:
+            f = slice(k0 - 1, k1 - 1)
+            u_q, v_q = terms.u[:, :, f], terms.v[:, :, f]  # (q, Jr, k)
+            sets: list[np.ndarray] = []
+            # the bays right of the seat (p < 0, P = e + 1: lambda^P = lambda^e lambda),
+            # then those left of it (p >= 0, P = e)
+            sides = ((terms.a2, terms.b2, v_q, u_q, c_sides[0]),
+                     (terms.a1, terms.b1, u_q, v_q, c_sides[1]))  # fmt: skip
+            for a, b, near, far, c_near in sides:
+                waves = np.zeros((n_phases, lam.shape[0] + n_rail, CHUNK_BINS), complex)
+                g = waves[:, : lam.shape[0], : k1 - k0]
+                for r in range(n_rail):
+                    g -= a[f, r, :].T[None] * near[:, r : r + 1, :]
+                    g -= b[f, r, :].T[None] * far[:, r : r + 1, :]
+                if not sets:
+                    g *= lam_c[None, :, : k1 - k0]
+                waves[:, lam.shape[0] :, : k1 - k0] = near * c_near[f].T[None]
+                waves[:, :, : k1 - k0] *= plan.twiddle[:, None, k0:k1]
+                sets += [np.ascontiguousarray(waves.real), np.ascontiguousarray(waves.imag)]
+            rho_powers = np.ones((e_max + 1, n_rail, CHUNK_BINS), complex)
+            rho_c = np.ones((n_rail, CHUNK_BINS), complex)
+            rho_c[:, : k1 - k0] = terms.rho[f].T
+            for e in range(1, e_max + 1):
+                np.multiply(rho_powers[e - 1], rho_c, out=rho_powers[e])
+            weights = np.concatenate([powers, rho_powers], axis=1)
+            pad_sums(vr.reshape(shape), vi.reshape(shape), *sets,
+                     np.ascontiguousarray(weights.real), np.ascontiguousarray(weights.imag),
+                     exponents, n_right, rails_r[c], rails_i[c])  # fmt: skip
     pads = np.zeros((n_bays, nf), complex)
     pads[:, 1:] = (pads_r + 1j * pads_i).transpose(1, 0, 2).reshape(n_bays, -1)[:, : nf - 1]
-    return pads, shares.sum(axis=2)
+    rails = None
+    if rail is not None:
+        rails = np.zeros((n_bays, nf), complex)
+        rails[:, 1:] = (rails_r + 1j * rails_i).transpose(1, 0, 2).reshape(n_bays, -1)[:, : nf - 1]
+    return pads, shares.sum(axis=2), rails
 
 
-def _rail_at_seat(lat, phases: np.ndarray):
+def _rail_at_seat(lat, phases: np.ndarray, terms: _RailTerms | None = None):
     """The rail displacement at a seat, summed over one bay's load positions.
 
     By reciprocity (the receptance is symmetric) the rail at seat ``n`` under a unit
@@ -836,29 +891,11 @@ def _rail_at_seat(lat, phases: np.ndarray):
 
     Returns ``sums(p, spec)``: ``sum_q w(p L + xi_q) spec[q]`` (nf,) for ``spec`` (q, nf)
     on the lattice's frequencies, so a bay costs two (nf, J_r, q) contractions instead
-    of the response at every position.
+    of the response at every position. ``terms``: :func:`_rail_terms` of ``lat`` and
+    ``phases``, if made already.
     """
-    nr = lat.n_rail
-    r_plus, r_minus = lat.amplitudes(np.zeros(1))
-    rp, rm = r_plus[:, None, :, 0], r_minus[:, None, :, 0]  # (nf, 1, J)
-    rho_r = lat.rho[:, :nr, None]  # (nf, Jr, 1)
-    lam = lat.lam[:, None, :]
-    to_lam, to_one = 1.0 / lat.gaps(nr), 1.0 / (1.0 - rho_r * lam)  # 1 / (lambda - rho_r)
-    a1, b1, a2, b2 = rp * to_lam, rp * to_one, rm * to_lam, rm * to_one  # (nf, Jr, J)
-    c_right = a1.sum(-1) - b2.sum(-1)
-    c_left = a2.sum(-1) - b1.sum(-1)
-    amp, mu = lat.rail.amplitude, lat.rail.decay  # (nf, Jr)
-    rho = np.exp(-mu * lat.spacing)
-    # A u and A v as (q, Jr, nf): the contraction over the phases along contiguous
-    # frequencies
-    u = np.ascontiguousarray(
-        (amp[:, :, None] * np.exp(-mu[:, :, None] * phases[None, None, :])).transpose(2, 1, 0)
-    )
-    v = np.ascontiguousarray(
-        (amp[:, :, None] * np.exp(-mu[:, :, None] * (lat.spacing - phases[None, None, :])))
-        .transpose(2, 1, 0)
-    )  # fmt: skip
-    log_lam = np.log(lat.lam)
+    t = _rail_terms(lat, phases) if terms is None else terms
+    u, v, a1, b1, a2, b2, c_right, c_left, rho, log_lam = t
     # lambda^P and rho^P of a bay distance P made for the bay P to one side of the seat
     # and kept for the bay P to the other side (a run's bays span both sides: ~2 ms of
     # the ~10 ms of a bay's sums at 16384 frequencies), then dropped
@@ -882,6 +919,49 @@ def _rail_at_seat(lat, phases: np.ndarray):
         return np.sum(sv * near - su * (b2 * lam_p).sum(-1), axis=1)
 
     return sums
+
+
+class _RailTerms(NamedTuple):
+    """The terms of :func:`_rail_at_seat`'s sums: ``A u`` and ``A v`` (q, Jr, nf),
+    ``a1, b1, a2, b2`` (nf, Jr, J), ``c_right, c_left`` and ``rho`` (nf, Jr), and
+    ``log lambda`` (nf, J)."""
+
+    u: np.ndarray
+    v: np.ndarray
+    a1: np.ndarray
+    b1: np.ndarray
+    a2: np.ndarray
+    b2: np.ndarray
+    c_right: np.ndarray
+    c_left: np.ndarray
+    rho: np.ndarray
+    log_lam: np.ndarray
+
+
+def _rail_terms(lat, phases: np.ndarray) -> _RailTerms:
+    """:func:`_rail_at_seat`'s terms of the lattice ``lat`` and the bay's ``phases``."""
+    nr = lat.n_rail
+    r_plus, r_minus = lat.amplitudes(np.zeros(1))
+    rp, rm = r_plus[:, None, :, 0], r_minus[:, None, :, 0]  # (nf, 1, J)
+    rho_r = lat.rho[:, :nr, None]  # (nf, Jr, 1)
+    lam = lat.lam[:, None, :]
+    to_lam, to_one = 1.0 / lat.gaps(nr), 1.0 / (1.0 - rho_r * lam)  # 1 / (lambda - rho_r)
+    a1, b1, a2, b2 = rp * to_lam, rp * to_one, rm * to_lam, rm * to_one  # (nf, Jr, J)
+    c_right = a1.sum(-1) - b2.sum(-1)
+    c_left = a2.sum(-1) - b1.sum(-1)
+    amp, mu = lat.rail.amplitude, lat.rail.decay  # (nf, Jr)
+    rho = np.exp(-mu * lat.spacing)
+    # A u and A v as (q, Jr, nf): the contraction over the phases along contiguous
+    # frequencies
+    u = np.ascontiguousarray(
+        (amp[:, :, None] * np.exp(-mu[:, :, None] * phases[None, None, :])).transpose(2, 1, 0)
+    )
+    v = np.ascontiguousarray(
+        (amp[:, :, None] * np.exp(-mu[:, :, None] * (lat.spacing - phases[None, None, :])))
+        .transpose(2, 1, 0)
+    )  # fmt: skip
+    log_lam = np.log(lat.lam)
+    return _RailTerms(u, v, a1, b1, a2, b2, c_right, c_left, rho, log_lam)
 
 
 #: most samples of static load put before a run (a 2^20 window with the run)
