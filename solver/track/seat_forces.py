@@ -782,16 +782,19 @@ def _batched_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _D
     (not an 8 MB spectrum and a 16 MB amplitude set streamed per bay).
 
     ``rail``: the :func:`_rail_terms` of the block grid, for the sums of
-    :func:`_rail_at_seat` of each bay in a pass of the same kernel: regrouped as
+    :func:`_rail_at_seat` of each bay in a compiled pass after the pad's
+    (:func:`solver.track.seat_sums.rail_sums`, the same window sums), regrouped as
     ``sum_j lambda_j^P g_j + sum_r rho_r^P' h_r`` (``P = |p|``, ``p`` the bay less
-    the seat), ``g_j = -sum_r (a1_rj su_r + b1_rj sv_r)`` and ``h_r = (1 + c_right) su_r``
-    for ``p >= 0`` (``P' = P``), ``g_j = -sum_r (a2_rj sv_r + b2_rj su_r)`` and
-    ``h_r = (1 + rho c_left) sv_r`` for ``p < 0`` (``P' = P - 1``), ``su_r = sum_q u_qr
-    U_q`` and ``sv``: ``J + J_r`` waves whose powers are the pad's (``e``: ``P`` left of
-    the seat, ``P - 1`` right of it, where ``lambda`` is folded into ``g``). The same
-    terms as the bay loop's in another order: round-off.
+    the seat): ``g_j = -sum_r (a1_rj su_r + b1_rj sv_r)``, ``h_r = (1 + c_right) su_r``
+    for ``p >= 0`` (``P' = P``), ``g_j = -sum_r (a2_rj sv_r + b2_rj su_r)``, ``h_r =
+    (1 + rho c_left) sv_r`` for ``p < 0`` (``P' = P - 1``), with ``su_r = sum_q u_qr U_q``
+    and ``sv`` (``J_r`` waves each) summed over the phases first; the powers are the
+    pad's (``e``: ``P`` left of the seat, ``P - 1`` right of it, where ``lambda`` is
+    folded into ``a2``, ``b2``). The same terms as the bay loop's in another order:
+    round-off. (``1 + c_right`` and ``1 + rho c_left`` are round-off themselves, ~1e-14:
+    the rail's own waves cancel at the seat; kept, as the bay loop keeps them.)
     """
-    from solver.track.seat_sums import pad_sums
+    from solver.track.seat_sums import pad_sums, rail_sums
 
     shares = np.stack([w[0] for w in windows])  # (bays, phases, width)
     moves = np.stack([w[1] for w in windows])
@@ -810,7 +813,12 @@ def _batched_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _D
     if rail is not None:
         terms = rail
         n_rail = terms.rho.shape[1]
-        c_sides = (1.0 + terms.rho * terms.c_left, 1.0 + terms.c_right)  # (nf - 1, Jr)
+        # the sides' terms as (side, Jr, J, nf - 1) and (side, Jr, nf - 1), right of the
+        # seat (its lambda^P = lambda^e lambda folded in) then left of it
+        lam_f = lam.T[:, None, :]
+        a_side = np.stack([terms.a2 * lam_f, terms.a1]).transpose(0, 2, 3, 1)
+        b_side = np.stack([terms.b2 * lam_f, terms.b1]).transpose(0, 2, 3, 1)
+        c_side = np.stack([1.0 + terms.rho * terms.c_left, 1.0 + terms.c_right]).transpose(0, 2, 1)
         rails_r = np.zeros((n_chunks, n_bays, CHUNK_BINS))
         rails_i = np.zeros((n_chunks, n_bays, CHUNK_BINS))
     for c in range(n_chunks):
@@ -836,37 +844,27 @@ def _batched_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _D
                         out=shifted[:, :, : k1 - k0])  # fmt: skip
             parts += [np.ascontiguousarray(shifted.real), np.ascontiguousarray(shifted.imag)]
         shape = (n_bays, n_phases, CHUNK_BINS)
-        pad_sums(vr.reshape(shape), vi.reshape(shape), *parts,
-                 np.ascontiguousarray(powers.real), np.ascontiguousarray(powers.imag),
+        power_r, power_i = np.ascontiguousarray(powers.real), np.ascontiguousarray(powers.imag)
+        pad_sums(vr.reshape(shape), vi.reshape(shape), *parts, power_r, power_i,
                  exponents, n_right, pads_r[c], pads_i[c])  # fmt: skip
         if rail is not None:
             f = slice(k0 - 1, k1 - 1)
-            u_q, v_q = terms.u[:, :, f], terms.v[:, :, f]  # (q, Jr, k)
-            sets: list[np.ndarray] = []
-            # the bays right of the seat (p < 0, P = e + 1: lambda^P = lambda^e lambda),
-            # then those left of it (p >= 0, P = e)
-            sides = ((terms.a2, terms.b2, v_q, u_q, c_sides[0]),
-                     (terms.a1, terms.b1, u_q, v_q, c_sides[1]))  # fmt: skip
-            for a, b, near, far, c_near in sides:
-                waves = np.zeros((n_phases, lam.shape[0] + n_rail, CHUNK_BINS), complex)
-                g = waves[:, : lam.shape[0], : k1 - k0]
-                for r in range(n_rail):
-                    g -= a[f, r, :].T[None] * near[:, r : r + 1, :]
-                    g -= b[f, r, :].T[None] * far[:, r : r + 1, :]
-                if not sets:
-                    g *= lam_c[None, :, : k1 - k0]
-                waves[:, lam.shape[0] :, : k1 - k0] = near * c_near[f].T[None]
-                waves[:, :, : k1 - k0] *= plan.twiddle[:, None, k0:k1]
-                sets += [np.ascontiguousarray(waves.real), np.ascontiguousarray(waves.imag)]
+            rail_parts = []  # real and imaginary parts, a chunk of CHUNK_BINS bins each
+            for x in (terms.u[:, :, f] * plan.twiddle[:, None, k0:k1],
+                      terms.v[:, :, f] * plan.twiddle[:, None, k0:k1],
+                      a_side[..., f], b_side[..., f], c_side[..., f]):  # fmt: skip
+                part = np.zeros(x.shape[:-1] + (CHUNK_BINS,), complex)
+                part[..., : k1 - k0] = x
+                rail_parts += [np.ascontiguousarray(part.real), np.ascontiguousarray(part.imag)]
             rho_powers = np.ones((e_max + 1, n_rail, CHUNK_BINS), complex)
             rho_c = np.ones((n_rail, CHUNK_BINS), complex)
             rho_c[:, : k1 - k0] = terms.rho[f].T
             for e in range(1, e_max + 1):
                 np.multiply(rho_powers[e - 1], rho_c, out=rho_powers[e])
-            weights = np.concatenate([powers, rho_powers], axis=1)
-            pad_sums(vr.reshape(shape), vi.reshape(shape), *sets,
-                     np.ascontiguousarray(weights.real), np.ascontiguousarray(weights.imag),
-                     exponents, n_right, rails_r[c], rails_i[c])  # fmt: skip
+            rail_sums(vr.reshape(shape), vi.reshape(shape), *rail_parts, power_r, power_i,
+                      np.ascontiguousarray(rho_powers.real),
+                      np.ascontiguousarray(rho_powers.imag), exponents, n_right, rails_r[c],
+                      rails_i[c])  # fmt: skip
     pads = np.zeros((n_bays, nf), complex)
     pads[:, 1:] = (pads_r + 1j * pads_i).transpose(1, 0, 2).reshape(n_bays, -1)[:, : nf - 1]
     rails = None

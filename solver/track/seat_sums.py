@@ -59,3 +59,94 @@ def pad_sums(vr, vi, cr_right, ci_right, cr_left, ci_left, pr, pi, exponents, n_
                 ti += pr[e, j, k] * acc_i[j, k] + pi[e, j, k] * acc_r[j, k]
             out_r[b, k] = tr
             out_i[b, k] = ti
+
+
+@compile_lock.locked
+@numba.njit(cache=True, nogil=True)
+def rail_sums(vr, vi, ur, ui, wr, wi, ar, ai, br, bi, cr, ci, pr, pi, rr, ri, exponents,
+              n_right, out_r, out_i):  # fmt: skip  # pragma: no cover - compiled
+    """The slab's rail at the seat per bay (:func:`solver.track.seat_forces._rail_at_seat`
+    regrouped): ``su_r = sum_q u[q, r] v[b, q]``, ``sv_r = sum_q w[q, r] v[b, q]``
+    (``u``, ``w`` (phases, Jr, K) the rail's ``A u``, ``A v`` with the windows' shifts),
+    then with ``N``, ``F`` = ``sv``, ``su`` for the bays right of the seat (the first
+    ``n_right``, side 0) and ``su``, ``sv`` left of it (side 1):
+    ``out[b] = sum_j p[e_b, j] g_j + sum_r rho[e_b, r] c[s, r] N_r``, ``g_j = -sum_r
+    (a[s, r, j] N_r + b[s, r, j] F_r)``; ``a``, ``b`` (2, Jr, J, K), ``c`` (2, Jr, K),
+    ``p`` (E, J, K) and ``rho`` ``r*`` (E, Jr, K) the powers. Real parts ``*r``,
+    imaginary ``*i``; ``out`` (bays, K)."""
+    n_bays, n_phases, n_bins = vr.shape
+    n_rail = ur.shape[1]
+    n_waves = ar.shape[2]
+    su_r = np.empty((n_rail, n_bins))
+    su_i = np.empty((n_rail, n_bins))
+    sv_r = np.empty((n_rail, n_bins))
+    sv_i = np.empty((n_rail, n_bins))
+    g_r = np.empty(n_bins)
+    g_i = np.empty(n_bins)
+    for b in range(n_bays):
+        su_r[:] = 0.0
+        su_i[:] = 0.0
+        sv_r[:] = 0.0
+        sv_i[:] = 0.0
+        for q in range(n_phases):
+            xr = vr[b, q]
+            xi = vi[b, q]
+            for r in range(n_rail):
+                a_r = ur[q, r]
+                a_i = ui[q, r]
+                c_r = wr[q, r]
+                c_i = wi[q, r]
+                s1r = su_r[r]
+                s1i = su_i[r]
+                s2r = sv_r[r]
+                s2i = sv_i[r]
+                for k in range(n_bins):
+                    s1r[k] += a_r[k] * xr[k] - a_i[k] * xi[k]
+                    s1i[k] += a_r[k] * xi[k] + a_i[k] * xr[k]
+                    s2r[k] += c_r[k] * xr[k] - c_i[k] * xi[k]
+                    s2i[k] += c_r[k] * xi[k] + c_i[k] * xr[k]
+        if b < n_right:
+            s = 0
+            nr_, ni_, fr_, fi_ = sv_r, sv_i, su_r, su_i
+        else:
+            s = 1
+            nr_, ni_, fr_, fi_ = su_r, su_i, sv_r, sv_i
+        e = exponents[b]
+        tr = out_r[b]
+        ti = out_i[b]
+        tr[:] = 0.0
+        ti[:] = 0.0
+        for j in range(n_waves):
+            g_r[:] = 0.0
+            g_i[:] = 0.0
+            for r in range(n_rail):
+                a_r = ar[s, r, j]
+                a_i = ai[s, r, j]
+                c_r = br[s, r, j]
+                c_i = bi[s, r, j]
+                n_r = nr_[r]
+                n_i = ni_[r]
+                f_r = fr_[r]
+                f_i = fi_[r]
+                for k in range(n_bins):
+                    g_r[k] -= a_r[k] * n_r[k] - a_i[k] * n_i[k]
+                    g_i[k] -= a_r[k] * n_i[k] + a_i[k] * n_r[k]
+                    g_r[k] -= c_r[k] * f_r[k] - c_i[k] * f_i[k]
+                    g_i[k] -= c_r[k] * f_i[k] + c_i[k] * f_r[k]
+            p_r = pr[e, j]
+            p_i = pi[e, j]
+            for k in range(n_bins):
+                tr[k] += p_r[k] * g_r[k] - p_i[k] * g_i[k]
+                ti[k] += p_r[k] * g_i[k] + p_i[k] * g_r[k]
+        for r in range(n_rail):
+            c_r = cr[s, r]
+            c_i = ci[s, r]
+            n_r = nr_[r]
+            n_i = ni_[r]
+            h_r = rr[e, r]
+            h_i = ri[e, r]
+            for k in range(n_bins):
+                hr = c_r[k] * n_r[k] - c_i[k] * n_i[k]
+                hi = c_r[k] * n_i[k] + c_i[k] * n_r[k]
+                tr[k] += h_r[k] * hr - h_i[k] * hi
+                ti[k] += h_r[k] * hi + h_i[k] * hr
