@@ -821,11 +821,16 @@ def _batched_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _D
         c_side = np.stack([1.0 + terms.rho * terms.c_left, 1.0 + terms.c_right]).transpose(0, 2, 1)
         rails_r = np.zeros((n_chunks, n_bays, CHUNK_BINS))
         rails_i = np.zeros((n_chunks, n_bays, CHUNK_BINS))
+    # the window sums of a chunk, one pair of buffers for every chunk (a chunk's bins
+    # beyond the last bin left 0, as in a new buffer)
+    vr = np.empty((n_bays * n_phases, CHUNK_BINS))
+    vi = np.empty((n_bays * n_phases, CHUNK_BINS))
     for c in range(n_chunks):
         k0 = 1 + c * CHUNK_BINS
         k1 = min(k0 + CHUNK_BINS, nf)
-        vr = np.zeros((n_bays * n_phases, CHUNK_BINS))
-        vi = np.zeros((n_bays * n_phases, CHUNK_BINS))
+        if k1 - k0 < CHUNK_BINS:
+            vr[:, k1 - k0 :] = 0.0
+            vi[:, k1 - k0 :] = 0.0
         np.matmul(flat, table_r[:, k0:k1], out=vr[:, : k1 - k0])
         np.matmul(flat, table_i[:, k0:k1], out=vi[:, : k1 - k0])
         if moved.size:
@@ -865,13 +870,26 @@ def _batched_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _D
                       np.ascontiguousarray(rho_powers.real),
                       np.ascontiguousarray(rho_powers.imag), exponents, n_right, rails_r[c],
                       rails_i[c])  # fmt: skip
-    pads = np.zeros((n_bays, nf), complex)
-    pads[:, 1:] = (pads_r + 1j * pads_i).transpose(1, 0, 2).reshape(n_bays, -1)[:, : nf - 1]
-    rails = None
-    if rail is not None:
-        rails = np.zeros((n_bays, nf), complex)
-        rails[:, 1:] = (rails_r + 1j * rails_i).transpose(1, 0, 2).reshape(n_bays, -1)[:, : nf - 1]
+    pads = _bins_of_chunks(pads_r, pads_i, nf)
+    rails = None if rail is None else _bins_of_chunks(rails_r, rails_i, nf)
     return pads, shares.sum(axis=2), rails
+
+
+def _bins_of_chunks(real: np.ndarray, imag: np.ndarray, nf: int) -> np.ndarray:
+    """The (bays, nf) complex spectra of :func:`_batched_spectra`'s chunked real and
+    imaginary parts (chunks, bays, CHUNK_BINS) of the bins 1 .. nf - 1, the 0 Hz bin 0:
+    the parts written into the real and imaginary views of the result (the bins a
+    whole number of chunks, as on every block: ``nf - 1`` a power of 2), not a complex
+    sum and its transposed copy."""
+    n_chunks, n_bays, chunk = real.shape
+    out = np.zeros((n_bays, nf), complex)
+    if n_chunks * chunk == nf - 1:
+        body = out[:, 1:].reshape(n_bays, n_chunks, chunk)  # a view: splits the bins' axis
+        body.real[...] = real.transpose(1, 0, 2)
+        body.imag[...] = imag.transpose(1, 0, 2)
+    else:
+        out[:, 1:] = (real + 1j * imag).transpose(1, 0, 2).reshape(n_bays, -1)[:, : nf - 1]
+    return out
 
 
 def _rail_at_seat(lat, phases: np.ndarray, terms: _RailTerms | None = None):
