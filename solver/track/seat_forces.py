@@ -665,9 +665,17 @@ class _Direct(NamedTuple):
 
 def _roots_of_unity(m_fft: int, exponents: np.ndarray, roots: np.ndarray) -> np.ndarray:
     """``exp(-2 pi i k e / m)`` for the bins ``k = 0 .. m/2`` (last axis) and each
-    exponent ``e`` (leading axes): ``roots[(k e) mod m]``, exact integer reduction."""
+    exponent ``e`` (leading axes): ``roots[(k e) mod m]``, exact integer reduction (for
+    ``m`` a power of 2, as the blocks are, a mask of the low bits: the same indices, also
+    for negative ``k e``, without an integer division per value)."""
     k = np.arange(m_fft // 2 + 1)
-    return roots[(np.asarray(exponents)[..., None] * k) % m_fft]
+    return roots[_mod(np.asarray(exponents)[..., None] * k, m_fft)]
+
+
+def _mod(index: np.ndarray, m: int) -> np.ndarray:
+    """``index mod m`` (non-negative), by ``index & (m - 1)`` when ``m`` is a power of 2
+    (two's complement: equal to numpy's ``%`` for every integer)."""
+    return index & (m - 1) if m & (m - 1) == 0 else index % m
 
 
 def _direct_plan(parts, idx: np.ndarray, b_lo: int, w0: np.ndarray, m_fft: int,
@@ -834,7 +842,7 @@ def _batched_spectra(windows, exponents: np.ndarray, right: np.ndarray, plan: _D
         np.matmul(flat, table_r[:, k0:k1], out=vr[:, : k1 - k0])
         np.matmul(flat, table_i[:, k0:k1], out=vi[:, : k1 - k0])
         if moved.size:
-            turn = plan.roots[(moves.ravel()[moved, None] * np.arange(k0, k1)) % m_fft]
+            turn = plan.roots[_mod(moves.ravel()[moved, None] * np.arange(k0, k1), m_fft)]
             v = (vr[moved, : k1 - k0] + 1j * vi[moved, : k1 - k0]) * turn
             vr[moved, : k1 - k0], vi[moved, : k1 - k0] = v.real, v.imag
         powers = np.ones((e_max + 1, lam.shape[0], CHUNK_BINS), complex)
