@@ -531,16 +531,17 @@ def truncation_tail(tail: dict, x: np.ndarray, force: np.ndarray, dt: float, spa
         longest = int(np.max(ends - starts))
         if n_c < longest:
             continue  # bursts longer than the coarse window (not met)
-        bursts = np.zeros((ks.size, n_c))
-        for r, (i0, i1) in enumerate(zip(starts, ends, strict=True)):
-            bursts[r, : i1 - i0] = force[i0:i1]
-        p2 = np.abs(np.fft.rfft(bursts, axis=1)[:, 1:]) ** 2  # (K, nfd / s)
         e_rest = np.zeros(lam_c.shape[1])
         power = np.ones_like(lam_c)
         for r in range(ks.size):
+            if r % TAIL_BATCH == 0:  # the next bays' |P_k|^2, as the sum reaches them
+                p2 = _burst_energies(force, starts[r : r + TAIL_BATCH], ends[r : r + TAIL_BATCH],
+                                     n_c)  # fmt: skip
             power *= lam_c
-            if p2[r].any():
-                e_rest += p2[r] * np.einsum("jf,jlf,lf->f", power.conj(), cross, power).real
+            if p2[r % TAIL_BATCH].any():
+                e_rest += (
+                    p2[r % TAIL_BATCH] * np.einsum("jf,jlf,lf->f", power.conj(), cross, power).real
+                )
             if np.max(np.abs(power)) ** 2 < 1e-8:
                 break
         e_pad[1:] += np.interp(freq[1:], freq[step_c::step_c], e_rest)
@@ -548,6 +549,22 @@ def truncation_tail(tail: dict, x: np.ndarray, force: np.ndarray, dt: float, spa
         tail["pad"] = tail.get("pad", 0.0) + 2.0 * e_pad / m_fft
         for i, spec in enumerate(specs):
             tail[i] = tail.get(i, 0.0) + 2.0 * np.abs(spec) ** 2 / m_fft
+
+
+#: bays beyond the reach whose bursts :func:`truncation_tail` transforms together: the
+#: sum over them stops where the waves have decayed (~275 of 521 bays on
+#: ballasted_flat_300kmh over 333 m), so the bursts are transformed as it goes
+TAIL_BATCH = 64
+
+
+def _burst_energies(force: np.ndarray, starts: np.ndarray, ends: np.ndarray,
+                    n_c: int) -> np.ndarray:  # fmt: skip
+    """``|P_k|^2`` of the bursts ``force[starts[k]:ends[k]]``, each zero-padded to ``n_c``
+    samples, at the bins 1 .. n_c / 2 (rows of one real FFT each), (K, n_c / 2)."""
+    bursts = np.zeros((starts.size, n_c))
+    for r, (i0, i1) in enumerate(zip(starts, ends, strict=True)):
+        bursts[r, : i1 - i0] = force[i0:i1]
+    return np.abs(np.fft.rfft(bursts, axis=1)[:, 1:]) ** 2
 
 
 def _block_transfers(track: DiscreteTrack, m_fft: int, dt: float, grid_per_bay: int,
