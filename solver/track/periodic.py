@@ -313,14 +313,18 @@ class Lattice:
         p, q = self._bay_operators()
         return p @ e_plus + q @ e_minus, q @ e_plus + p @ e_minus
 
-    def bay_amplitudes_by_phase(self, n: int, chunk: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    def bay_amplitudes_by_phase(
+        self, n: int, chunk: int = 256, rail_table: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`bay_amplitudes` as two C-contiguous (n, J, nf) arrays (phase, wave,
         frequency: the layout :func:`solver.track.seat_forces.seat_force_blocks` sums
         over the phases in), bit for bit its values (the same operations on each
         frequency), ``chunk`` frequencies at a time: the table of exponentials, the
         products and their transposes of a chunk stay in cache, instead of five
         (nf, J, n) temporaries and the copy of each transposed result (32 phases on a
-        2^15-sample block: 16 MB each)."""
+        2^15-sample block: 16 MB each). ``rail_table``: an optional (n, Jr, nf) complex
+        array into which the table's ``e^(-mu zeta_q)`` (``zeta_q = (L / n) q``, ``q = 0
+        .. n - 1``) are written (the seat forces' rail terms use them too)."""
         k = (self.spacing / n) * np.arange(n + 1)
         p, q = self._bay_operators()
         nf, nj = p.shape[:2]
@@ -331,6 +335,8 @@ class Lattice:
             rows = slice(f0, f0 + chunk)
             table = np.exp(-decay[rows, :, None] * k[None, None, :])  # (chunk, Jr, n + 1)
             e_plus, e_minus = table[:, :, n:0:-1], table[:, :, :n]
+            if rail_table is not None:
+                rail_table[:, :, rows] = e_minus.transpose(2, 1, 0)
             out_plus[:, :, rows] = (p[rows] @ e_plus + q[rows] @ e_minus).transpose(2, 1, 0)
             out_minus[:, :, rows] = (q[rows] @ e_plus + p[rows] @ e_minus).transpose(2, 1, 0)
         return out_plus, out_minus

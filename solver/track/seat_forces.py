@@ -581,14 +581,19 @@ def _block_transfers(track: DiscreteTrack, m_fft: int, dt: float, grid_per_bay: 
     # bay's contraction over the phases then runs along contiguous frequencies (three
     # times faster than over the (nfd, J, phases) layout); made in that layout, a chunk
     # of frequencies at a time (bay_amplitudes' values)
-    coefs = list(lat.bay_amplitudes_by_phase(grid_per_bay))
-    lam = np.ascontiguousarray(lat.lam.T)
     local = is_local(track)
+    phases = (track.spacing / grid_per_bay) * np.arange(grid_per_bay)
+    # on slabs the rail terms' e^(-mu zeta_q) are the amplitudes' table's (the same
+    # products when the lattice's bay is the track's: its phases' values)
+    near = None
+    if not local and float(lat.spacing) == float(track.spacing):
+        near = np.empty((grid_per_bay, lat.n_rail, freq.size - 1), complex)
+    coefs = list(lat.bay_amplitudes_by_phase(grid_per_bay, rail_table=near))
+    lam = np.ascontiguousarray(lat.lam.T)
     if local:
         extra = sleeper_ratio(track, omega)
     else:
-        phases = (track.spacing / grid_per_bay) * np.arange(grid_per_bay)
-        terms = _rail_terms(lat, phases)
+        terms = _rail_terms(lat, phases, near)
         extra = (
             _rail_at_seat(lat, phases, terms),
             track.layers.pad.complex_stiffness(omega) + 0j * omega,
@@ -979,8 +984,10 @@ class _RailTerms(NamedTuple):
     log_lam: np.ndarray
 
 
-def _rail_terms(lat, phases: np.ndarray) -> _RailTerms:
-    """:func:`_rail_at_seat`'s terms of the lattice ``lat`` and the bay's ``phases``."""
+def _rail_terms(lat, phases: np.ndarray, near: np.ndarray | None = None) -> _RailTerms:
+    """:func:`_rail_at_seat`'s terms of the lattice ``lat`` and the bay's ``phases``;
+    ``near``: ``e^(-mu phases)`` as (q, Jr, nf) if made already
+    (:meth:`~solver.track.periodic.Lattice.bay_amplitudes_by_phase`'s ``rail_table``)."""
     nr = lat.n_rail
     r_plus, r_minus = lat.amplitudes(np.zeros(1))
     rp, rm = r_plus[:, None, :, 0], r_minus[:, None, :, 0]  # (nf, 1, J)
@@ -994,9 +1001,12 @@ def _rail_terms(lat, phases: np.ndarray) -> _RailTerms:
     rho = np.exp(-mu * lat.spacing)
     # A u and A v as (q, Jr, nf): the contraction over the phases along contiguous
     # frequencies
-    u = np.ascontiguousarray(
-        (amp[:, :, None] * np.exp(-mu[:, :, None] * phases[None, None, :])).transpose(2, 1, 0)
-    )
+    if near is None:
+        u = np.ascontiguousarray(
+            (amp[:, :, None] * np.exp(-mu[:, :, None] * phases[None, None, :])).transpose(2, 1, 0)
+        )
+    else:  # the same products, in the (q, Jr, nf) layout
+        u = amp.T[None, :, :] * near
     v = np.ascontiguousarray(
         (amp[:, :, None] * np.exp(-mu[:, :, None] * (lat.spacing - phases[None, None, :])))
         .transpose(2, 1, 0)
