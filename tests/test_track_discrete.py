@@ -493,3 +493,23 @@ def test_bay_amplitudes_by_phase_are_bay_amplitudes_bitwise(track):
         for g, w in zip(got, want, strict=True):
             assert g.flags.c_contiguous
             assert np.array_equal(g.view(np.uint64), w.view(np.uint64))
+
+
+@pytest.mark.parametrize("track", [BALLASTED, SLAB], ids=["ballasted", "slab"])
+def test_bay_amplitudes_rail_table_is_the_phases_exponentials_bitwise(track):
+    """bay_amplitudes_by_phase's rail_table (the slab seat forces' A u) holds
+    e^(-mu zeta_q) at the phases zeta_q = (L / 32) q as (phase, rail wave, frequency),
+    bit for bit the exponentials of those phases (what _rail_terms made itself), with
+    chunks that do and do not divide the grid; the amplitudes unchanged."""
+    t = build_track(track)
+    lat = t.lattice(np.geomspace(1.0, 25e3, 300))
+    phases = (t.spacing / 32) * np.arange(32)
+    want = np.exp(-lat.rail.decay[:, :, None] * phases[None, None, :])
+    want = np.ascontiguousarray(want.transpose(2, 1, 0))
+    plain = lat.bay_amplitudes_by_phase(32)
+    for chunk in (45, 300):
+        table = np.empty((32, lat.n_rail, 300), complex)
+        got = lat.bay_amplitudes_by_phase(32, chunk, rail_table=table)
+        assert np.array_equal(table.view(np.uint64), want.view(np.uint64))
+        for g, w in zip(got, plain, strict=True):
+            assert np.array_equal(g.view(np.uint64), w.view(np.uint64))
