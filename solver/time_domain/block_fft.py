@@ -236,19 +236,7 @@ def irfft_second_half(spec_re, spec_im, plan, out, work_re, work_im):
     n = work_re.size
     w_re, w_im = plan.w_re, plan.w_im
     rev = plan.rev
-    # k = 0: X[0] and X[n] real (their imaginary parts ignored); each E[k] + i O[k] is
-    # written at its bit-reversed place rev[k] (rev[0] = 0)
-    work_re[0] = 0.5 * (spec_re[0] + spec_re[n])
-    work_im[0] = 0.5 * (spec_re[0] - spec_re[n])
-    for k in range(1, n):
-        xr, xi = spec_re[k], spec_im[k]
-        cr, ci = spec_re[n - k], -spec_im[n - k]  # conj X[n - k]
-        er, ei = 0.5 * (xr + cr), 0.5 * (xi + ci)
-        dr, di = 0.5 * (xr - cr), 0.5 * (xi - ci)
-        orr = dr * w_re[k] + di * w_im[k]  # O = d / W^k = d conj(W^k)
-        oi = di * w_re[k] - dr * w_im[k]
-        work_re[rev[k]] = er - oi  # E + i O
-        work_im[rev[k]] = ei + orr
+    _merge_spectrum(spec_re, spec_im, n, w_re, w_im, rev, work_re, work_im, 1, 0)
     _cfft_permuted(work_re, work_im, plan, -1.0)
     scale = 1.0 / n
     m = out.size
@@ -258,6 +246,30 @@ def irfft_second_half(spec_re, spec_im, plan, out, work_re, work_im):
         out[j + 1] = work_im[h + j // 2] * scale
     if m % 2:
         out[m - 1] = work_re[h + (m - 1) // 2] * scale
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _merge_spectrum(
+    x_re, x_im, n, w_re, w_im, rev, work_re, work_im, lanes, lane
+):  # pragma: no cover
+    """The inverse's first step: ``E[k] + i O[k]`` (``E = (X[k] + conj X[n-k]) / 2``,
+    ``O = (X[k] - conj X[n-k]) / (2 W^k)``, the module docstring) of the first ``n + 1`` bins
+    ``x`` written at the bit-reversed places of lane ``lane`` of ``lanes`` interleaved
+    transforms (``work[lanes rev[k] + lane]``): the one row of
+    :func:`irfft_second_half` (``lanes`` 1) and each of :func:`irfft_rows`. X[0] and X[n]
+    are taken as real (their imaginary parts ignored; ``rev[0] = 0``)."""
+    work_re[lane] = 0.5 * (x_re[0] + x_re[n])
+    work_im[lane] = 0.5 * (x_re[0] - x_re[n])
+    for k in range(1, n):
+        xr, xi = x_re[k], x_im[k]
+        cr, ci = x_re[n - k], -x_im[n - k]  # conj X[n - k]
+        er, ei = 0.5 * (xr + cr), 0.5 * (xi + ci)
+        dr, di = 0.5 * (xr - cr), 0.5 * (xi - ci)
+        orr = dr * w_re[k] + di * w_im[k]  # O = d / W^k = d conj(W^k)
+        oi = di * w_re[k] - dr * w_im[k]
+        at = lanes * rev[k] + lane
+        work_re[at] = er - oi  # E + i O
+        work_im[at] = ei + orr
 
 
 #: transforms done together by :func:`rfft_padded_rows` and :func:`irfft_rows`
@@ -373,19 +385,8 @@ def irfft_rows(spec_re, spec_im, plan, lanes, out, work_re, work_im):
             work_re[:] = 0.0
             work_im[:] = 0.0
         for lane in range(rows):
-            sr, si = spec_re[r0 + lane], spec_im[r0 + lane]
-            work_re[lane] = 0.5 * (sr[0] + sr[n])
-            work_im[lane] = 0.5 * (sr[0] - sr[n])
-            for k in range(1, n):
-                xr, xi = sr[k], si[k]
-                cr, ci = sr[n - k], -si[n - k]  # conj X[n - k]
-                er, ei = 0.5 * (xr + cr), 0.5 * (xi + ci)
-                dr, di = 0.5 * (xr - cr), 0.5 * (xi - ci)
-                orr = dr * w_re[k] + di * w_im[k]  # O = d / W^k = d conj(W^k)
-                oi = di * w_re[k] - dr * w_im[k]
-                at = L * rev[k] + lane
-                work_re[at] = er - oi  # E + i O
-                work_im[at] = ei + orr
+            _merge_spectrum(spec_re[r0 + lane], spec_im[r0 + lane], n, w_re, w_im, rev,
+                            work_re, work_im, L, lane)  # fmt: skip
         _cfft_permuted_lanes(work_re, work_im, lanes, -1.0)
         for lane in range(rows):
             o = out[r0 + lane]
