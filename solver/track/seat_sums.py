@@ -19,6 +19,15 @@ import numpy as np
 from solver import compile_lock
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _multiply_add(sr, si, ar, ai, xr, xi):  # pragma: no cover - compiled
+    """``s += a x`` bin by bin, complex, on real parts ``*r`` and imaginary parts ``*i``
+    apart (each (K,)): the one complex multiply-add of every sum below."""
+    for k in range(sr.size):
+        sr[k] += ar[k] * xr[k] - ai[k] * xi[k]
+        si[k] += ar[k] * xi[k] + ai[k] * xr[k]
+
+
 @compile_lock.locked
 @numba.njit(cache=True, nogil=True)
 def pad_sums(vr, vi, cr_right, ci_right, cr_left, ci_left, pr, pi, exponents, n_right,
@@ -43,13 +52,7 @@ def pad_sums(vr, vi, cr_right, ci_right, cr_left, ci_left, pr, pi, exponents, n_
             xr = vr[b, q]
             xi = vi[b, q]
             for j in range(n_waves):
-                ar = cr[q, j]
-                ai = ci[q, j]
-                sr = acc_r[j]
-                si = acc_i[j]
-                for k in range(n_bins):
-                    sr[k] += ar[k] * xr[k] - ai[k] * xi[k]
-                    si[k] += ar[k] * xi[k] + ai[k] * xr[k]
+                _multiply_add(acc_r[j], acc_i[j], cr[q, j], ci[q, j], xr, xi)
         e = exponents[b]
         for k in range(n_bins):
             tr = 0.0
@@ -92,19 +95,8 @@ def rail_sums(vr, vi, ur, ui, wr, wi, ar, ai, br, bi, cr, ci, pr, pi, rr, ri, ex
             xr = vr[b, q]
             xi = vi[b, q]
             for r in range(n_rail):
-                a_r = ur[q, r]
-                a_i = ui[q, r]
-                c_r = wr[q, r]
-                c_i = wi[q, r]
-                s1r = su_r[r]
-                s1i = su_i[r]
-                s2r = sv_r[r]
-                s2i = sv_i[r]
-                for k in range(n_bins):
-                    s1r[k] += a_r[k] * xr[k] - a_i[k] * xi[k]
-                    s1i[k] += a_r[k] * xi[k] + a_i[k] * xr[k]
-                    s2r[k] += c_r[k] * xr[k] - c_i[k] * xi[k]
-                    s2i[k] += c_r[k] * xi[k] + c_i[k] * xr[k]
+                _multiply_add(su_r[r], su_i[r], ur[q, r], ui[q, r], xr, xi)
+                _multiply_add(sv_r[r], sv_i[r], wr[q, r], wi[q, r], xr, xi)
         if b < n_right:
             s = 0
             nr_, ni_, fr_, fi_ = sv_r, sv_i, su_r, su_i
@@ -133,11 +125,7 @@ def rail_sums(vr, vi, ur, ui, wr, wi, ar, ai, br, bi, cr, ci, pr, pi, rr, ri, ex
                     g_i[k] -= a_r[k] * n_i[k] + a_i[k] * n_r[k]
                     g_r[k] -= c_r[k] * f_r[k] - c_i[k] * f_i[k]
                     g_i[k] -= c_r[k] * f_i[k] + c_i[k] * f_r[k]
-            p_r = pr[e, j]
-            p_i = pi[e, j]
-            for k in range(n_bins):
-                tr[k] += p_r[k] * g_r[k] - p_i[k] * g_i[k]
-                ti[k] += p_r[k] * g_i[k] + p_i[k] * g_r[k]
+            _multiply_add(tr, ti, pr[e, j], pi[e, j], g_r, g_i)
         for r in range(n_rail):
             c_r = cr[s, r]
             c_i = ci[s, r]
